@@ -1,5 +1,5 @@
 # pyrotwin — the two commands of the README.
-#   make demo   set up .venv if needed, then run the main job
+#   make demo   set up .venv if needed, then run the main job (pyrotwin paper --out results)
 #   make test   set up .venv if needed, then run the whole test suite
 PYTHON ?= python3
 VENV   ?= .venv
@@ -21,7 +21,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(PY) examples/toolkit_demo.py
+	$(VENV)/bin/pyrotwin paper --out $(OUT)
 
 test: $(STAMP)
 	$(PY) -m pytest

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 __all__ = [
@@ -753,3 +753,107 @@ def paper_table_comparison() -> list[dict]:
             }
         )
     return rows
+
+
+# --------------------------------------------------------------------------------------------
+# tuning a decentralised structure from fitted models
+# --------------------------------------------------------------------------------------------
+
+
+def _loop_key(mv: str, cv: str) -> str:
+    return f"{mv}-{cv}"
+
+
+def _model_of(fits, mv: str, cv: str):
+    """The fitted model of (mv, cv) from a StepFits-like object or a mapping."""
+    getter = getattr(fits, "get", None)
+    fit = None
+    if hasattr(fits, "fits"):  # StepFits
+        fit = fits.fits.get((mv, cv))
+    elif callable(getter):
+        fit = fits.get((mv, cv), fits.get(_loop_key(mv, cv)))
+    if fit is None:
+        raise ValueError(
+            f"tune: no fitted model for the pair ({mv!r}, {cv!r}); fit it first "
+            "(fit_step_tests) or check the pairing"
+        )
+    if isinstance(fit, Mapping):
+        try:
+            return tuple(float(fit[k]) for k in ("K", "tau1", "tau2", "tauz", "taud"))
+        except KeyError as err:
+            raise ValueError(f"tune: the model of ({mv!r}, {cv!r}) lacks field {err}") from None
+    return tuple(float(getattr(fit, k)) for k in ("K", "tau1", "tau2", "tauz", "taud"))
+
+
+def tune(fits, pairing, tauc=None) -> dict[str, PIGains]:
+    """SIMC PI settings for every loop of a decentralised pairing (PAPER.tex, Section "IMC").
+
+    Parameters
+    ----------
+    fits : StepFits or mapping
+        Fitted SOPDTZ models by ``(mv, cv)`` (or ``"mv-cv"``): objects or dicts with ``K``,
+        ``tau1``, ``tau2``, ``tauz``, ``taud`` [SI; s].
+    pairing : sequence of (mv, cv)
+        The loops; each MV and each CV at most once.
+    tauc : float or mapping, optional
+        Closed-loop time constant [s]. None: ``tauc = theta`` of each loop (Skogestad's and the
+        paper's starting point); a number: the same for every loop; a mapping from ``"mv-cv"``,
+        ``(mv, cv)`` or the CV name to a value overrides single loops (the others keep theta),
+        as the paper does for three of its six loops.
+
+    Returns
+    -------
+    dict
+        ``"mv-cv"`` -> :class:`PIGains`, in the order of ``pairing``.
+
+    Raises
+    ------
+    ValueError
+        An empty or repeated pairing, a pair without a fitted model, an override for a loop not
+        in the pairing, or an invalid ``tauc`` (see :func:`simc_pi`).
+
+    Examples
+    --------
+    The paper's Table 1 models with its Table 2 ``tauc`` for the v_grate loop:
+
+    >>> fits = {("v_grate", "h_bed"): dict(K=-36.88, tau1=969.2, tau2=969.2, tauz=-0.38,
+    ...                                   taud=920.3)}
+    >>> g = tune(fits, [("v_grate", "h_bed")], tauc={"h_bed": -1000.0})
+    >>> print(f"{g['v_grate-h_bed'].Kp:.4f}")
+    -0.0973
+    """
+    pairs = [(str(m), str(c)) for m, c in pairing]
+    if not pairs:
+        raise ValueError("tune: the pairing is empty; give at least one (mv, cv) pair")
+    mvs = [m for m, _ in pairs]
+    cvs = [c for _, c in pairs]
+    for what, names in (("MV", mvs), ("CV", cvs)):
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"tune: {what} {', '.join(dup)} appears in more than one loop")
+    overrides: dict[str, float] = {}
+    default = None
+    if isinstance(tauc, Mapping):
+        for key, value in tauc.items():
+            if isinstance(key, tuple):
+                key = _loop_key(*key)
+            key = str(key)
+            match = [_loop_key(m, c) for m, c in pairs if key in (_loop_key(m, c), c)]
+            if not match:
+                raise ValueError(
+                    f"tune: tauc override {key!r} names no loop of the pairing "
+                    f"({', '.join(_loop_key(m, c) for m, c in pairs)})"
+                )
+            overrides[match[0]] = _real(f"tauc[{key}]", value, "s")
+    elif tauc is not None:
+        default = _real("tauc", tauc, "s")
+    out: dict[str, PIGains] = {}
+    for m, c in pairs:
+        key = _loop_key(m, c)
+        K, tau1, tau2, tauz, taud = _model_of(fits, m, c)
+        tc = overrides.get(key, default)
+        try:
+            out[key] = simc_pi(K, tau1, tau2, tauz, taud, tauc=tc)
+        except ValueError as err:
+            raise ValueError(f"tune: loop {key}: {err}") from None
+    return out

@@ -549,3 +549,56 @@ def test_half_rule_bad_input(kwargs, name):
 def test_unstable_pole_message():
     with pytest.raises(ValueError, match=r"den_tcs\[1\] = -1.0 s is negative"):
         half_rule(1.0, [], [2.0, -1.0], 0.1)
+
+
+# ---- tune(): a decentralised structure from fitted models -------------------------------------
+def _paper_fits():
+    from pyrotwin.analysis.paper import paper_tables
+
+    return {(r["mv"], r["cv"]): r for r in paper_tables()["table1"]}
+
+
+def test_tune_default_tauc_is_theta_and_matches_simc_pi():
+    from pyrotwin.analysis.tuning import simc_pi, tune
+
+    fits = _paper_fits()
+    pairing = list(fits)
+    gains = tune(fits, pairing)
+    assert list(gains) == [f"{m}-{c}" for m, c in pairing]
+    for (m, c), f in fits.items():
+        ref = simc_pi(f["K"], f["tau1"], f["tau2"], f["tauz"], f["taud"])
+        g = gains[f"{m}-{c}"]
+        assert g.tauc == pytest.approx(g.theta)
+        assert (g.Kp, g.Ki) == (ref.Kp, ref.Ki)
+
+
+def test_tune_overrides_by_cv_pair_or_key_reproduce_paper_table2_tauc():
+    from pyrotwin.analysis.paper import paper_tables
+    from pyrotwin.analysis.tuning import paper_table_comparison, tune
+
+    fits = _paper_fits()
+    table2 = paper_tables()["table2"]
+    tauc = {}
+    for k, r in enumerate(table2):  # mix the three key styles
+        key = [r["cv"], (r["mv"], r["cv"]), f"{r['mv']}-{r['cv']}"][k % 3]
+        tauc[key] = r["tauc"]
+    gains = tune(fits, list(fits), tauc=tauc)
+    for row in paper_table_comparison():
+        g = gains[f"{row['mv']}-{row['cv']}"]
+        assert g.Kp == pytest.approx(row["Kp"]) and g.Ki == pytest.approx(row["Ki"])
+
+
+def test_tune_errors_name_the_problem():
+    from pyrotwin.analysis.tuning import tune
+
+    fits = _paper_fits()
+    with pytest.raises(ValueError, match="empty"):
+        tune(fits, [])
+    with pytest.raises(ValueError, match="MV P_ph appears in more than one loop"):
+        tune(fits, [("P_ph", "X_O2_Ca"), ("P_ph", "X_CaO")])
+    with pytest.raises(ValueError, match="no fitted model for the pair"):
+        tune(fits, [("F_feed", "X_CaO")])
+    with pytest.raises(ValueError, match="names no loop"):
+        tune(fits, [("P_ph", "X_O2_Ca")], tauc={"T_s_burn": 100.0})
+    with pytest.raises(ValueError, match="loop v_grate-h_bed"):
+        tune(fits, [("v_grate", "h_bed")], tauc={"h_bed": -5000.0})

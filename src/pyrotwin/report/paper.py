@@ -1,0 +1,589 @@
+"""The reference paper end to end on our plant: ``pyrotwin paper`` (DESIGN.md §5).
+
+Steps, each a library function of its own (PAPER.tex Sections 3 and 4):
+
+1. steady state of the plant (``steady_state``), written to ``steady_state.json``;
+2. the step-test campaign: ±0.5 %, ±1 % on every MV and F_feed (``run_step_tests``);
+3. SOPDTZ fits of every input–CV pair on the normalised responses (``fit_step_tests``),
+   with the pairs whose responses disagree between step sizes flagged;
+4. SIMC/IMC PI tuning of the paper's six loops (``tune``) and the manual tuning of
+   ``control/data/manual_tuning.toml``;
+5. two 50 h closed loops of the paper's scenario (``closed_loop``) with loop metrics;
+6. RGA at ω = 0 of the 7 × 7 system with F_feed and F_clink, the PI, sequential-RIA and
+   assignment pairings, the diagonal of Λ(jω) over frequency, and the 3-zone cooler variant;
+7. responsiveness (largest relative CV change for each +1 % step);
+8. figures and ``report.md`` / ``report.html`` whose captions compare with the paper.
+
+Every file is written atomically; ``manifest.json`` (written last) lists the files and the
+wall time of each stage, so a folder without it comes from an interrupted run.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+import tomllib
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from pyrotwin._io import write_json
+from pyrotwin.report.tables import Document, write_csv
+
+__all__ = ["run_paper", "PaperRun", "PAPER_RGA_ROWS", "PAPER_RGA_COLS", "load_imc_tuning"]
+
+#: Row (output) and column (input) order of the paper's Table 3.
+PAPER_RGA_ROWS = ("X_O2_Ca", "X_CaO", "X_O2_K", "T_s_burn", "F_clink", "T_clinker", "h_bed")
+PAPER_RGA_COLS = ("v_grate", "P_ph", "F_feed", "F_f_Ca", "F_f_K", "F_1st", "F_cool")
+#: Frequencies of the Λ(jω) plot [rad/s].
+OMEGA = np.logspace(-6.0, 0.0, 49)
+
+SIZE_LABEL = {-0.01: "m1 (−1 %)", -0.005: "m2 (−0.5 %)", 0.01: "p1 (+1 %)", 0.005: "p2 (+0.5 %)"}
+
+
+def load_imc_tuning(path: str | os.PathLike | None = None) -> dict:
+    """The IMC (SIMC) closed-loop time constants: ``{"default": None|float, "tauc": {...},
+    "notes": {...}}`` from ``control/data/imc_tuning.toml`` or ``path``.
+
+    Raises
+    ------
+    ValueError
+        A malformed file or a non-numeric τc, naming the entry.
+    """
+    if path is None:
+        text = resources.files("pyrotwin.control").joinpath("data/imc_tuning.toml").read_text()
+        where = "control/data/imc_tuning.toml"
+    else:
+        where = str(path)
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except OSError as err:
+            raise ValueError(f"IMC tuning file {where}: {err.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ValueError(f"IMC tuning file {where} is not valid TOML: {err}") from None
+    unknown = set(data) - {"loop"}
+    if unknown:
+        raise ValueError(f"IMC tuning file {where}: unknown key(s) {sorted(unknown)}; use [[loop]]")
+    tauc, notes = {}, {}
+    for k, entry in enumerate(data.get("loop", [])):
+        try:
+            key = f"{entry['mv']}-{entry['cv']}"
+            value = entry["tauc"]
+        except (KeyError, TypeError) as err:
+            raise ValueError(f"IMC tuning file {where}: loop {k} lacks field {err}") from None
+        if isinstance(value, str) and value == "theta":
+            value = None
+        elif not isinstance(value, int | float) or isinstance(value, bool):
+            raise ValueError(
+                f"IMC tuning file {where}: loop {key}: tauc must be a number of seconds or "
+                f'"theta", got {value!r}'
+            )
+        if value is not None:
+            tauc[key] = float(value)
+        notes[key] = str(entry.get("note", ""))
+    return {"tauc": tauc, "notes": notes}
+
+
+@dataclass
+class PaperRun:
+    """What ``run_paper`` produced: the folder, the files, stage wall times [s], key results."""
+
+    out: Path
+    files: list[str] = field(default_factory=list)
+    timings: dict[str, float] = field(default_factory=dict)
+    summary: dict = field(default_factory=dict)
+
+
+class _Stages:
+    def __init__(self, log: Callable[[str], None] | None):
+        self.log = log or (lambda s: None)
+        self.t0 = time.perf_counter()
+        self.timings: dict[str, float] = {}
+
+    def run(self, name: str, fn, *args, **kwargs):
+        self.log(f"[{time.perf_counter() - self.t0:7.1f} s] {name} ...")
+        t = time.perf_counter()
+        value = fn(*args, **kwargs)
+        self.timings[name] = time.perf_counter() - t
+        self.log(
+            f"[{time.perf_counter() - self.t0:7.1f} s] {name} done in {self.timings[name]:.1f} s"
+        )
+        return value
+
+
+def _stderr(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+def run_paper(
+    out: str | os.PathLike,
+    *,
+    resolution: str = "default",
+    params: str = "ilc4000",
+    workers: int | None = None,
+    scheduler=None,
+    horizon: float = 30 * 3600.0,
+    closed_loop_hours: float | None = None,
+    scenario: str | os.PathLike | None = None,
+    manual: str | os.PathLike | None = None,
+    imc: str | os.PathLike | None = None,
+    log: Callable[[str], None] | None = _stderr,
+    progress: bool = False,
+) -> PaperRun:
+    """Run the paper's workflow on the plant and write the report into ``out``.
+
+    Parameters
+    ----------
+    out : path
+        Output folder (created).
+    resolution : {"default", "coarse", "fine"}
+    params : str
+        Parameter set of the plant.
+    workers, scheduler
+        Step-test executor: a process pool of ``workers`` (default: all cores) or a Dask
+        scheduler address / Client.
+    horizon : float
+        Step-test horizon [s] (default 30 h).
+    closed_loop_hours : float, optional
+        Length of the closed-loop runs [h]; default the scenario's (50 h).
+    scenario, manual, imc : path, optional
+        Scenario, manual tuning and IMC τc files (defaults: the built-in data files).
+    log : callable or None
+        Receives one line per stage (stderr by default).
+    progress : bool
+        Progress bar of the step-test campaign on a terminal.
+
+    Returns
+    -------
+    PaperRun
+    """
+    import pandas as pd
+
+    from pyrotwin.analysis.linearize import linearize
+    from pyrotwin.analysis.rga import rga_analysis, rga_number
+    from pyrotwin.analysis.steptest import fit_step_tests, run_step_tests
+    from pyrotwin.analysis.tuning import tune
+    from pyrotwin.control.loop import closed_loop, load_scenario, load_tuning, loops_from_gains
+    from pyrotwin.plant.pyro import Plant
+    from pyrotwin.solve.plant_api import steady_state
+
+    if not (isinstance(horizon, int | float) and math.isfinite(horizon) and horizon > 0):
+        raise ValueError(f"horizon must be a positive number of seconds, got {horizon!r}")
+    if workers is not None and scheduler is not None:
+        raise ValueError("give either workers or scheduler, not both")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    manifest = out / "manifest.json"
+    if manifest.exists():
+        manifest.unlink()  # the folder is being rewritten: it is incomplete until the end
+    st = _Stages(log)
+    files: list[str] = []
+
+    def wrote(*names):
+        files.extend(str(n) for n in names)
+
+    # inputs that can be checked before any plant is built
+    sc = load_scenario(scenario)
+    imc_cfg = load_imc_tuning(imc)
+    manual_gains = load_tuning(manual)
+    t_cl = sc.t_end if closed_loop_hours is None else float(closed_loop_hours) * 3600.0
+    if not (math.isfinite(t_cl) and t_cl > 0):
+        raise ValueError(f"closed_loop_hours must be positive, got {closed_loop_hours!r}")
+
+    # 1. plant and steady state ------------------------------------------------------------
+    from pyrotwin.cli import steady_summary
+
+    plant = st.run("build plant", Plant, params=params, resolution=resolution)
+    op = st.run("steady state", steady_state, plant)
+    summary = steady_summary(plant, op, st.timings["build plant"] + st.timings["steady state"])
+    write_json(out / "steady_state.json", summary)
+    op.save(out / "operating_point.json")
+    wrote("steady_state.json", "operating_point.json")
+
+    # 2. step tests ---------------------------------------------------------------------------
+    inputs = [*plant.mv_names, "F_feed"]
+    tests = st.run(
+        "step tests",
+        run_step_tests,
+        plant,
+        op,
+        inputs=inputs,
+        horizon=horizon,
+        workers=workers,
+        scheduler=scheduler,
+        progress=True if progress else None,
+    )
+    tests.save(out)
+    wrote("step_tests.csv", "step_tests_meta.json")
+
+    # 3. fits ---------------------------------------------------------------------------------
+    fits = st.run("fits", fit_step_tests, tests)
+    fits.save(out / "fits.csv")
+    wrote("fits.csv")
+    fit_frame = fits.to_frame()
+
+    # 4. tuning -------------------------------------------------------------------------------
+    pairing = list(sc.pairing)
+    imc_gains = st.run("tuning", tune, fits, pairing, tauc=imc_cfg["tauc"] or None)
+    manual_map = {f"{lp.mv}-{lp.cv}": lp for lp in manual_gains}
+    rows = []
+    for mv, cv in pairing:
+        key = f"{mv}-{cv}"
+        g = imc_gains[key]
+        m = manual_map.get(key)
+        rows.append(
+            {
+                "input": mv,
+                "output": cv,
+                "Kp_imc": g.Kp,
+                "Ki_imc": g.Ki,
+                "tauc": g.tauc,
+                "theta": g.theta,
+                "Kp_manual": m.Kp if m else math.nan,
+                "Ki_manual": m.Ki if m else math.nan,
+            }
+        )
+    gains_frame = pd.DataFrame(rows)
+    write_csv(out / "pi_gains.csv", gains_frame)
+    wrote("pi_gains.csv")
+
+    # 5. closed loops -------------------------------------------------------------------------
+    setpoints = [s for s in sc.setpoints if s.at < t_cl]
+    steps = [s for s in sc.steps if s.at < t_cl]
+    runs, frames = {}, {}
+    for label, loops in (
+        ("imc", loops_from_gains(plant, imc_gains)),
+        ("manual", loops_from_gains(plant, manual_gains)),
+    ):
+        res = st.run(f"closed loop {label}", closed_loop, plant, op, loops, t_cl, setpoints, steps)
+        runs[label] = res
+        frames[label] = _closed_loop_frame(plant, res)
+        write_csv(out / f"closed_loop_{label}.csv", frames[label], float_format="%.10g")
+        wrote(f"closed_loop_{label}.csv")
+    metrics = _metrics_table(plant, runs, pairing, setpoints, steps)
+    write_csv(out / "closed_loop_metrics.csv", metrics)
+    wrote("closed_loop_metrics.csv")
+
+    # 6. RGA ----------------------------------------------------------------------------------
+    rga = st.run("RGA", _rga_study, plant, op, pairing, linearize, rga_analysis, rga_number)
+    write_csv(out / "rga0.csv", rga["frame"])
+    write_csv(out / "pairing.csv", rga["pairing"])
+    wrote("rga0.csv", "pairing.csv")
+
+    def three_zone():
+        plant3 = Plant(params=params, resolution=resolution, cooler_air_zones=3)
+        u3 = {k: v for k, v in op.u.items() if k != "F_cool"}
+        for k in ("F_cool_1", "F_cool_23", "F_cool_45"):
+            u3[k] = op.u["F_cool"]
+        warm = op if (plant3.n_x == plant.n_x and plant3.n_y == plant.n_y) else None
+        op3 = steady_state(plant3, u3, op.d, warm=warm)
+        return _rga_3zone(plant3, op3, linearize, rga_analysis, rga_number)
+
+    rga3 = st.run("RGA 3-zone", three_zone)
+    write_csv(out / "rga_3zone.csv", rga3["frame"])
+    write_csv(out / "pairing_3zone.csv", rga3["pairing"])
+    wrote("rga_3zone.csv", "pairing_3zone.csv")
+
+    # 7. responsiveness -----------------------------------------------------------------------
+    resp = tests.responsiveness(0.01)
+    resp_frame = resp.reset_index().rename(columns={resp.index.name or "index": "output"})
+    write_csv(out / "responsiveness.csv", resp_frame)
+    wrote("responsiveness.csv")
+
+    # 8. figures and report -------------------------------------------------------------------
+    figs = st.run(
+        "figures",
+        _figures,
+        out,
+        plant,
+        tests,
+        fit_frame,
+        frames,
+        rga,
+        resp,
+        pairing,
+        t_cl,
+    )
+    wrote(*figs)
+    doc = _report(
+        plant,
+        op,
+        summary,
+        tests,
+        fit_frame,
+        gains_frame,
+        imc_cfg,
+        manual_gains,
+        metrics,
+        frames,
+        rga,
+        rga3,
+        resp,
+        pairing,
+        sc,
+        t_cl,
+        st.timings,
+        horizon,
+    )
+    doc.write(out)
+    wrote("report.md", "report.html")
+    st.timings["total"] = time.perf_counter() - st.t0
+    result = PaperRun(out=out, files=files, timings=dict(st.timings))
+    result.summary = {
+        "resolution": resolution,
+        "n_x": plant.n_x,
+        "n_y": plant.n_y,
+        "paired_fits": [
+            {k: _jsonable(v) for k, v in r.items()}
+            for r in fit_frame.merge(
+                pd.DataFrame(pairing, columns=["input", "output"]), on=["input", "output"]
+            ).to_dict("records")
+        ],
+        "rga_number": rga["numbers"],
+    }
+    write_json(manifest, {"files": files, "timings_s": result.timings, **result.summary})
+    log and log(f"wrote {len(files)} files to {out} in {result.timings['total']:.1f} s")
+    return result
+
+
+def _jsonable(v):
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+# ---- helpers of the stages -------------------------------------------------------------------
+def _closed_loop_frame(plant, res):
+    """t, CVs, set-points, MVs, F_clink and KPIs of a closed-loop result (SI)."""
+    import pandas as pd
+
+    cols = {"t": np.asarray(res.t, float)}
+    for n in plant.cv_names:
+        cols[n] = res[n]
+    for n in plant.cv_names:
+        key = f"r_{n}"
+        if key in res:
+            cols[key] = res[key]
+    for n in plant.mv_names:
+        cols[n] = res[n]
+    cols["F_feed"] = res["F_feed"]
+    for n in ("F_clink", *plant.kpi_names):
+        cols[n] = res[n]
+    return pd.DataFrame(cols)
+
+
+def _metrics_table(plant, runs, pairing, setpoints, steps):
+    import pandas as pd
+
+    from pyrotwin.control.loop import loop_metrics
+
+    events = sorted({float(s.at) for s in (*setpoints, *steps)})
+    tables = {}
+    for label, res in runs.items():
+        tables[label] = loop_metrics(res, res.info["loops"], events).set_index("output")
+    rows = []
+    for _, cv in pairing:
+        row = {"output": cv}
+        for label, tab in tables.items():
+            row[f"IAE_{label}"] = float(tab.loc[cv, "IAE"])
+        for label, tab in tables.items():
+            settle = [c for c in tab.columns if c.startswith("settling_")]
+            for c in settle:
+                name = c.removeprefix("settling_").removesuffix("_s")
+                row[f"settling_{label}_{name}_s"] = float(tab.loc[cv, c])
+            # the overall settling figure: after the set-point change (the first event)
+            row[f"settling_{label}_s"] = float(tab.loc[cv, settle[0]]) if settle else math.nan
+        rows.append(row)
+    frame = pd.DataFrame(rows)
+    lead = ["output", "IAE_imc", "IAE_manual", "settling_imc_s", "settling_manual_s"]
+    return frame[[c for c in lead if c in frame] + [c for c in frame if c not in lead]]
+
+
+def _pairing_rows(method, pairs, res):
+    return [
+        {"method": method, "output": o, "input": i, "lambda": float(np.real(res.at(o, i)))}
+        for o, i in pairs
+    ]
+
+
+def _rga_study(plant, op, pairing, linearize, rga_analysis, rga_number):
+    import pandas as pd
+
+    from pyrotwin.analysis.rga import pair_assignment, pair_sequential
+
+    rows = [r for r in PAPER_RGA_ROWS]
+    cols = [c for c in PAPER_RGA_COLS if c in (*plant.mv_names, "F_feed")]
+    lin = linearize(plant, op, inputs=cols, outputs=rows)
+    G0 = lin.dcgain()
+    res = rga_analysis(G0, rows, cols)
+    frame = res.to_frame().reset_index()
+    pi_pairs = [(cv, mv) for mv, cv in pairing] + [("F_clink", "F_feed")]
+    seq = [(o, i) for o, i, _ in pair_sequential(res.L, rows, cols)]
+    asg = [(o, i) for o, i, _ in pair_assignment(res.L, rows, cols)]
+    pairs = {"PI": pi_pairs, "RGA sequential": seq, "RGA assignment": asg}
+    table = []
+    numbers = {}
+    for method, pp in pairs.items():
+        table += _pairing_rows(method, pp, res)
+        numbers[method] = float(np.real(rga_number(res.L, pp, rows, cols)))
+    # diagonal of Λ(jω) for the PI pairing over frequency
+    Gw = lin.freqresp(OMEGA)
+    diag = {f"{i}–{o}": np.empty(OMEGA.size, complex) for o, i in pi_pairs}
+    for k in range(OMEGA.size):
+        Lk = rga_analysis(Gw[k], rows, cols)
+        for o, i in pi_pairs:
+            diag[f"{i}–{o}"][k] = Lk.at(o, i)
+    return {
+        "result": res,
+        "frame": frame,
+        "pairing": pd.DataFrame(table),
+        "pairs": pairs,
+        "numbers": numbers,
+        "G0": G0,
+        "rows": rows,
+        "cols": cols,
+        "diag": diag,
+    }
+
+
+def _rga_3zone(plant3, op3, linearize, rga_analysis, rga_number):
+    import pandas as pd
+
+    from pyrotwin.analysis.rga import pair_assignment, pair_sequential
+
+    rows = list(PAPER_RGA_ROWS)
+    cols = [*plant3.mv_names, "F_feed"]
+    lin = linearize(plant3, op3, inputs=cols, outputs=rows)
+    res = rga_analysis(lin.dcgain(), rows, cols)
+    seq = [(o, i) for o, i, _ in pair_sequential(res.L, rows, cols)]
+    asg = [(o, i) for o, i, _ in pair_assignment(res.L, rows, cols)]
+    table = _pairing_rows("RGA sequential", seq, res) + _pairing_rows("RGA assignment", asg, res)
+    return {
+        "result": res,
+        "frame": res.to_frame().reset_index(),
+        "pairing": pd.DataFrame(table),
+        "pairs": {"RGA sequential": seq, "RGA assignment": asg},
+        "op": op3,
+    }
+
+
+def _figures(out, plant, tests, fit_frame, frames, rga, resp, pairing, t_cl):
+    from pyrotwin.report import figures as F
+
+    frame = tests.to_frame()
+    du = {(i, s): tests.du[(i, s)] for i in tests.inputs for s in tests.sizes}
+    pairs = [(mv, cv) for mv, cv in pairing]
+    F.step_response_grid(frame, fit_frame, du=du, pairs=pairs, path=out / "step_responses.png")
+    F.step_response_grid(
+        frame,
+        fit_frame,
+        normalized=True,
+        du=du,
+        pairs=pairs,
+        path=out / "step_responses_normalized.png",
+    )
+    runs = {"IMC (SIMC)": frames["imc"], "manual": frames["manual"]}
+    limits = {n: (plant.signal(n).lower, plant.signal(n).upper) for n in plant.mv_names}
+    F.closed_loop_figure(
+        runs,
+        mv_limits=limits,
+        path=out / "closed_loop_50h.png",
+        title=f"closed loop, {t_cl / 3600:g} h",
+    )
+    F.closed_loop_figure(
+        runs,
+        t_max_h=min(5.0, t_cl / 3600),
+        mv_limits=limits,
+        path=out / "closed_loop_5h.png",
+        title="closed loop, first 5 h",
+    )
+    L = np.real(np.asarray(rga["result"].L))
+    pairings = {"PI": rga["pairs"]["PI"], "RGA": rga["pairs"]["RGA sequential"]}
+    F.rga_figure(
+        L,
+        rga["rows"],
+        rga["cols"],
+        pairings=pairings,
+        omega=OMEGA,
+        diag=rga["diag"],
+        path=out / "rga.png",
+    )
+    F.responsiveness_figure(resp, path=out / "responsiveness.png")
+    return [
+        "step_responses.png",
+        "step_responses_normalized.png",
+        "closed_loop_50h.png",
+        "closed_loop_5h.png",
+        "rga.png",
+        "responsiveness.png",
+    ]
+
+
+# ---- the report text ---------------------------------------------------------------------------
+def _sign(v: float) -> str:
+    return "positive" if v > 0 else ("negative" if v < 0 else "zero")
+
+
+def _report(
+    plant,
+    op,
+    summary,
+    tests,
+    fits,
+    gains,
+    imc_cfg,
+    manual,
+    metrics,
+    frames,
+    rga,
+    rga3,
+    resp,
+    pairing,
+    sc,
+    t_cl,
+    timings,
+    horizon,
+) -> Document:
+    from pyrotwin.report import compare
+
+    return compare.build_report(
+        plant=plant,
+        op=op,
+        summary=summary,
+        tests=tests,
+        fits=fits,
+        gains=gains,
+        imc_cfg=imc_cfg,
+        manual=manual,
+        metrics=metrics,
+        frames=frames,
+        rga=rga,
+        rga3=rga3,
+        resp=resp,
+        pairing=pairing,
+        scenario=sc,
+        t_cl=t_cl,
+        timings=timings,
+        horizon=horizon,
+    )
+
+
+def _dumps(obj) -> str:
+    return json.dumps(obj, default=_jsonable)
+
+
+def main_paper(argv: Sequence[str] | None = None) -> int:  # pragma: no cover - thin wrapper
+    """``python -m pyrotwin.report.paper OUT``: run the workflow (for ``make demo``)."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    run_paper(args[0] if args else "results")
+    return 0
