@@ -36,8 +36,12 @@ _EXPORTS = {
     "linearize_dae": "pyrotwin.analysis.linearize",
     "linearize": "pyrotwin.analysis.linearize",
     "LinearModel": "pyrotwin.analysis.linearize",
+    # analysis.steptest
+    "run_step_tests": "pyrotwin.analysis.steptest",
+    "fit_step_tests": "pyrotwin.analysis.steptest",
     # control
     "PI": "pyrotwin.control.pi",
+    "closed_loop": "pyrotwin.control.loop",
     # plant and solvers
     "Plant": "pyrotwin.plant.pyro",
     "steady_state": "pyrotwin.solve.plant_api",

@@ -886,6 +886,259 @@ def cmd_linearize(args) -> int:
 # --------------------------------------------------------------------------------------------
 # parser
 # --------------------------------------------------------------------------------------------
+def _executor_args(args) -> dict:
+    """``--workers N`` / ``--scheduler ADDRESS`` as keyword arguments of run_step_tests."""
+    workers = getattr(args, "workers", None)
+    scheduler = getattr(args, "scheduler", None)
+    if workers is not None and scheduler is not None:
+        raise CLIError("give either --workers or --scheduler, not both")
+    if workers is not None and workers < 1:
+        raise CLIError(f"--workers must be at least 1, got {workers}")
+    return {"workers": workers, "scheduler": scheduler}
+
+
+def _plant_and_op(args, progress: _Progress):
+    """The plant at ``--resolution`` and its operating point (``--op`` or the steady state)."""
+    plant = _plant(args.resolution, progress)
+    op = _steady(plant, args, progress)
+    return plant, op
+
+
+def cmd_step_tests(args) -> int:
+    """``pyrotwin step-tests``: the campaign of ±0.5 %, ±1 % steps (step_tests.csv)."""
+    from pyrotwin.analysis.steptest import run_step_tests
+
+    if not (math.isfinite(args.hours) and args.hours > 0):
+        raise CLIError(f"--hours must be a positive number of hours, got {args.hours:g}")
+    sizes = [float(v) / 100.0 for v in args.sizes]
+    ex = _executor_args(args)
+    progress = _Progress.for_args(args)
+    t0 = time.perf_counter()
+    with _quiet_stdout(args.json):
+        plant, op = _plant_and_op(args, progress)
+        tests = run_step_tests(
+            plant,
+            op,
+            sizes=sizes,
+            inputs=args.inputs,
+            horizon=args.hours * 3600.0,
+            progress=True if progress.enabled else None,
+            **ex,
+        )
+    out = Path(args.out)
+    tests.save(out)
+    op.save(out / OP_FILE)
+    resp = tests.responsiveness(max(sizes)) if max(sizes) > 0 else None
+    summary = {
+        "inputs": list(tests.inputs),
+        "outputs": list(tests.outputs),
+        "sizes": list(tests.sizes),
+        "elapsed_s": time.perf_counter() - t0,
+        "files": ["step_tests.csv", "step_tests_meta.json", OP_FILE],
+    }
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return 0
+    print(
+        f"{len(tests.inputs)} inputs × {len(tests.sizes)} sizes, {args.hours:g} h each, "
+        f"{summary['elapsed_s']:.1f} s; wrote {out / 'step_tests.csv'}"
+    )
+    if resp is not None:
+        print(f"\nlargest relative change [%] for the {max(sizes) * 100:+g} % steps:")
+        print(resp.to_string(float_format=lambda v: f"{v:.3g}"))
+    return 0
+
+
+def cmd_fit(args) -> int:
+    """``pyrotwin fit --steps DIR``: SOPDTZ fits of every input–CV pair (fits.csv)."""
+    from pyrotwin.analysis.steptest import StepTests, fit_step_tests
+
+    src = Path(args.steps)
+    if not (src / "step_tests.csv").is_file():
+        raise CLIError(f"--steps: {src / 'step_tests.csv'} not found (run 'pyrotwin step-tests')")
+    tests = StepTests.load(src)
+    fits = fit_step_tests(tests)
+    out = Path(args.out)
+    fits.save(out / "fits.csv")
+    frame = fits.to_frame()
+    if args.json:
+        print(frame.to_json(orient="records", indent=2))
+        return 0
+    cols = ["input", "output", "K", "tau1", "tau2", "tauz", "taud", "nrmse", "inconsistent"]
+    print(frame[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    print(f"\nwrote {out / 'fits.csv'}")
+    return 0
+
+
+def _parse_tauc(items) -> dict[str, float]:
+    out = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        if not sep:
+            raise CLIError(f"--tauc {item!r}: use NAME=SECONDS, e.g. --tauc X_CaO=600")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise CLIError(f"--tauc {item!r}: {value!r} is not a number of seconds") from None
+    return out
+
+
+def cmd_tune(args) -> int:
+    """``pyrotwin tune --fits DIR``: SIMC PI gains of the paper's pairing (pi_gains.csv)."""
+    import pandas as pd
+
+    from pyrotwin.analysis.steptest import StepFits
+    from pyrotwin.analysis.tuning import tune
+    from pyrotwin.control.loop import load_scenario, load_tuning
+    from pyrotwin.report.paper import load_imc_tuning
+    from pyrotwin.report.tables import write_csv
+
+    src = Path(args.fits)
+    path = src / "fits.csv" if src.is_dir() else src
+    if not path.is_file():
+        raise CLIError(f"--fits: {path} not found (run 'pyrotwin fit')")
+    fits = StepFits.load(path)
+    pairing = list(load_scenario(args.scenario).pairing)
+    tauc = {**load_imc_tuning(args.imc)["tauc"], **_parse_tauc(args.tauc)}
+    gains = tune(fits, pairing, tauc=tauc or None)
+    manual = {f"{lp.mv}-{lp.cv}": lp for lp in load_tuning(args.manual)}
+    rows = []
+    for mv, cv in pairing:
+        g = gains[f"{mv}-{cv}"]
+        m = manual.get(f"{mv}-{cv}")
+        rows.append(
+            {
+                "input": mv,
+                "output": cv,
+                "Kp_imc": g.Kp,
+                "Ki_imc": g.Ki,
+                "tauc": g.tauc,
+                "theta": g.theta,
+                "Kp_manual": m.Kp if m else math.nan,
+                "Ki_manual": m.Ki if m else math.nan,
+            }
+        )
+    frame = pd.DataFrame(rows)
+    out = Path(args.out)
+    write_csv(out / "pi_gains.csv", frame)
+    if args.json:
+        print(frame.to_json(orient="records", indent=2))
+        return 0
+    print(frame.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    print(f"\nwrote {out / 'pi_gains.csv'}")
+    return 0
+
+
+def _gains_from_csv(path: Path, which: str) -> list[dict]:
+    import pandas as pd
+
+    frame = pd.read_csv(path)
+    need = {"input", "output", f"Kp_{which}", f"Ki_{which}"}
+    if not need <= set(frame.columns):
+        raise CLIError(f"{path}: needs columns {sorted(need)} (written by 'pyrotwin tune')")
+    return [
+        {"mv": r["input"], "cv": r["output"], "Kp": r[f"Kp_{which}"], "Ki": r[f"Ki_{which}"]}
+        for r in frame.to_dict("records")
+    ]
+
+
+def cmd_closed_loop(args) -> int:
+    """``pyrotwin closed-loop --tuning imc|manual|FILE``: the paper's scenario in closed loop."""
+    from pyrotwin.control.loop import (
+        closed_loop,
+        load_scenario,
+        load_tuning,
+        loop_metrics,
+        loops_from_gains,
+    )
+    from pyrotwin.report.tables import write_csv
+
+    if not (math.isfinite(args.hours) and args.hours > 0):
+        raise CLIError(f"--hours must be a positive number of hours, got {args.hours:g}")
+    sc = load_scenario(args.scenario)
+    t_end = args.hours * 3600.0
+    tuning = args.tuning
+    if tuning == "manual":
+        gains = load_tuning(None)
+    elif tuning == "imc":
+        src = Path(args.gains or args.out)
+        path = src / "pi_gains.csv" if src.is_dir() else src
+        if not path.is_file():
+            raise CLIError(
+                f"--tuning imc needs the IMC gains: {path} not found (run 'pyrotwin tune "
+                "--out DIR' and pass --gains DIR)"
+            )
+        gains = _gains_from_csv(path, "imc")
+    else:
+        path = Path(tuning)
+        if not path.is_file():
+            raise CLIError(f"--tuning: {tuning!r} is neither imc, manual nor a file")
+        gains = _gains_from_csv(path, "imc") if path.suffix == ".csv" else load_tuning(path)
+    progress = _Progress.for_args(args)
+    t0 = time.perf_counter()
+    with _quiet_stdout(args.json):
+        plant, op = _plant_and_op(args, progress)
+        loops = loops_from_gains(plant, gains)
+        setpoints = [s for s in sc.setpoints if s.at < t_end]
+        steps = [s for s in sc.steps if s.at < t_end]
+        t1 = time.perf_counter()
+        res = closed_loop(plant, op, loops, t_end, setpoints, steps, progress=progress.simulation)
+        progress.done()
+        sim_s = time.perf_counter() - t1
+    events = sorted({float(s.at) for s in (*setpoints, *steps)})
+    metrics = loop_metrics(res, loops, events)
+    out = Path(args.out)
+    label = tuning if tuning in ("imc", "manual") else Path(tuning).stem
+    res.save(out / f"closed_loop_{label}.csv")
+    write_csv(out / f"closed_loop_{label}_metrics.csv", metrics)
+    summary = {
+        "tuning": label,
+        "hours": args.hours,
+        "closed_loop_s": sim_s,
+        "elapsed_s": time.perf_counter() - t0,
+        "metrics": json.loads(metrics.to_json(orient="records")),
+    }
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return 0
+    print(metrics.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    print(
+        f"\n{args.hours:g} h closed loop in {sim_s:.1f} s; wrote {out / f'closed_loop_{label}.csv'}"
+    )
+    return 0
+
+
+def cmd_paper(args) -> int:
+    """``pyrotwin paper``: the reference paper end to end (report.md, report.html, data)."""
+    from pyrotwin.report.paper import run_paper
+
+    if not (math.isfinite(args.hours) and args.hours > 0):
+        raise CLIError(f"--hours must be a positive number of hours, got {args.hours:g}")
+    ex = _executor_args(args)
+    progress = _Progress.for_args(args)
+    with _quiet_stdout(args.json):
+        run = run_paper(
+            args.out,
+            resolution=args.resolution,
+            horizon=args.hours * 3600.0,
+            closed_loop_hours=args.closed_loop_hours,
+            scenario=args.scenario,
+            manual=args.manual,
+            imc=args.imc,
+            log=(lambda line: print(line, file=sys.stderr, flush=True)) if not args.json else None,
+            progress=progress.enabled,
+            **ex,
+        )
+    summary = {"out": str(run.out), "files": run.files, "timings_s": run.timings, **run.summary}
+    if args.json:
+        print(json.dumps(summary, indent=2, default=_finite))
+        return 0
+    print(f"report: {Path(args.out) / 'report.html'} ({len(run.files)} files)")
+    for stage, secs in run.timings.items():
+        print(f"  {stage:<22} {secs:8.1f} s")
+    return 0
+
+
 def _add_resolution(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--resolution",
@@ -1008,7 +1261,126 @@ def build_parser() -> argparse.ArgumentParser:
     _add_op(c)
     c.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
     c.set_defaults(func=cmd_calibration_report)
+
+    stp = sub.add_parser(
+        "step-tests",
+        help="step-test campaign: ±0.5 %, ±1 % on every MV and F_feed",
+        description="From the steady state, one input at a time: relative steps of each size "
+        "(P_ph of its gauge value), outputs every 36 s (1 s over the first 300 s); writes "
+        "step_tests.csv (input, output, size, t, value, centred, normalized), "
+        "step_tests_meta.json and the operating point.",
+    )
+    stp.add_argument("--out", metavar="DIR", required=True)
+    stp.add_argument("--hours", type=float, default=30.0, metavar="H", help="horizon [h] (30)")
+    stp.add_argument(
+        "--sizes",
+        type=float,
+        nargs="+",
+        default=[-1.0, -0.5, 1.0, 0.5],
+        metavar="PCT",
+        help="step sizes in percent (default: -1 -0.5 1 0.5)",
+    )
+    stp.add_argument("--inputs", nargs="+", metavar="NAME", help="default: the MVs and F_feed")
+    _add_resolution(stp)
+    _add_op(stp)
+    _add_executor(stp)
+    stp.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    stp.set_defaults(func=cmd_step_tests)
+
+    ft = sub.add_parser(
+        "fit",
+        help="SOPDTZ fits of the step tests",
+        description="Fit K (τz s+1)/((τ1 s+1)(τ2 s+1)) e^(−τd s) to the normalised responses "
+        "of every input–CV pair (mean of the step sizes) and flag pairs whose responses "
+        "disagree between step sizes; writes fits.csv.",
+    )
+    ft.add_argument("--steps", metavar="DIR", required=True, help="folder of step_tests.csv")
+    ft.add_argument("--out", metavar="DIR", required=True)
+    ft.add_argument("--json", action="store_true", help="print the fits as JSON")
+    ft.set_defaults(func=cmd_fit)
+
+    tn = sub.add_parser(
+        "tune",
+        help="SIMC PI gains of the paper's pairing from the fits",
+        description="SIMC (IMC) PI settings of the paper's six loops, τc = θ unless overridden "
+        "(built-in overrides: control/data/imc_tuning.toml; --tauc on top); writes pi_gains.csv "
+        "with the manual tuning beside.",
+    )
+    tn.add_argument("--fits", metavar="DIR", required=True, help="folder of fits.csv (or file)")
+    tn.add_argument(
+        "--tauc",
+        action="append",
+        metavar="NAME=S",
+        help="τc override [s] of a loop (CV name or MV-CV), repeatable",
+    )
+    tn.add_argument("--imc", metavar="FILE", help="τc overrides TOML (default: built-in)")
+    tn.add_argument("--manual", metavar="FILE", help="manual tuning TOML (default: built-in)")
+    tn.add_argument("--scenario", metavar="FILE", help="scenario TOML with the pairing")
+    tn.add_argument("--out", metavar="DIR", required=True)
+    tn.add_argument("--json", action="store_true", help="print the gains as JSON")
+    tn.set_defaults(func=cmd_tune)
+
+    cl = sub.add_parser(
+        "closed-loop",
+        help="the paper's closed-loop scenario with six PI loops",
+        description="Six PI loops with MV limits and no anti-windup on the plant, the scenario "
+        "of control/data/paper_scenario.toml (set-point changes at 0.5 h, +2 %% feed at 25 h); "
+        "writes closed_loop_<tuning>.csv and the loop metrics (IAE, 2 %% settling).",
+    )
+    cl.add_argument(
+        "--tuning",
+        required=True,
+        metavar="imc|manual|FILE",
+        help="imc (pi_gains.csv of 'tune', see --gains), manual, or a file",
+    )
+    cl.add_argument("--gains", metavar="DIR", help="folder of pi_gains.csv for --tuning imc")
+    cl.add_argument("--hours", type=float, default=50.0, metavar="H", help="horizon [h] (50)")
+    cl.add_argument("--scenario", metavar="FILE", help="scenario TOML")
+    _add_resolution(cl)
+    _add_op(cl)
+    cl.add_argument("--out", metavar="DIR", required=True)
+    cl.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    cl.set_defaults(func=cmd_closed_loop)
+
+    pp = sub.add_parser(
+        "paper",
+        help="the reference paper end to end: step tests, fits, tuning, closed loops, RGA, report",
+        description="Reproduce the reference paper on the plant: steady state, step tests "
+        "(±0.5 %%, ±1 %% on every MV and F_feed), SOPDTZ fits, SIMC and manual PI tuning, two 50 h "
+        "closed loops, RGA (7×7 and the 3-zone cooler variant), responsiveness; writes "
+        "DIR/report.md, DIR/report.html, the figures and the data behind them (DESIGN.md §5).",
+    )
+    pp.add_argument("--out", metavar="DIR", required=True, help="output folder")
+    _add_resolution(pp)
+    _add_executor(pp)
+    pp.add_argument(
+        "--hours", type=float, default=30.0, metavar="H", help="step-test horizon [h] (30)"
+    )
+    pp.add_argument(
+        "--closed-loop-hours",
+        type=float,
+        default=None,
+        metavar="H",
+        help="closed-loop horizon [h] (default: the scenario's, 50 h)",
+    )
+    pp.add_argument("--scenario", metavar="FILE", help="closed-loop scenario TOML")
+    pp.add_argument("--manual", metavar="FILE", help="manual PI tuning TOML")
+    pp.add_argument("--imc", metavar="FILE", help="IMC τc overrides TOML")
+    pp.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
+    pp.set_defaults(func=cmd_paper)
     return p
+
+
+def _add_executor(p: argparse.ArgumentParser) -> None:
+    g = p.add_mutually_exclusive_group()
+    g.add_argument(
+        "--workers", type=int, metavar="N", help="processes for the step tests (default: all cores)"
+    )
+    g.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="Dask distributed scheduler for the step tests, e.g. tcp://host:8786",
+    )
 
 
 def _configure_logging(verbose: bool) -> None:

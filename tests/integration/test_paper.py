@@ -162,12 +162,16 @@ def test_closed_loops_finite_for_50_hours(paper_dir):
     assert (metrics[["IAE_imc", "IAE_manual"]] >= 0).all().all()
 
 
-def test_pi_gains_have_process_sign(paper_dir):
+def test_pi_gains_finite_and_imc_of_the_process_sign(paper_dir):
+    """SIMC gains carry the sign of the fitted open-loop gain; the manual tuning may reverse a
+    loop (F_1st-X_O2_K, whose gain changes sign when the other loops close: see its file)."""
     gains = pd.read_csv(paper_dir / "pi_gains.csv").set_index(["input", "output"])
     for pair, sign in PAIRED_SIGNS.items():
         for c in ("Kp_imc", "Ki_imc", "Kp_manual", "Ki_manual"):
+            assert math.isfinite(gains.loc[pair, c]), (pair, c)
+        for c in ("Kp_imc", "Ki_imc"):
             v = gains.loc[pair, c]
-            assert math.isfinite(v) and (v == 0 or np.sign(v) == sign), (pair, c, v)
+            assert v == 0 or np.sign(v) == sign, (pair, c, v)
 
 
 def test_report_mentions_every_figure_and_table(paper_dir):

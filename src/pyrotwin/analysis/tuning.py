@@ -853,7 +853,20 @@ def tune(fits, pairing, tauc=None) -> dict[str, PIGains]:
         K, tau1, tau2, tauz, taud = _model_of(fits, m, c)
         tc = overrides.get(key, default)
         try:
-            out[key] = simc_pi(K, tau1, tau2, tauz, taud, tauc=tc)
+            g = simc_pi(K, tau1, tau2, tauz, taud, tauc=tc)
         except ValueError as err:
             raise ValueError(f"tune: loop {key}: {err}") from None
+        # tauc = theta = 0 (a fitted dead time of zero) asks for an infinitely fast loop
+        if g.tauc + g.theta <= DEGENERATE_TAUC * max(g.tau1, 1.0):
+            raise ValueError(
+                f"tune: loop {key}: tauc + theta = {g.tauc + g.theta:.3g} s is negligible "
+                f"against the time constant {g.tau1:.3g} s (fitted dead time "
+                f"{taud:.3g} s), so SIMC gives an unbounded gain (Kp = {g.Kp:.3g}); give this "
+                f"loop a tauc > 0 [s] (the paper used 0.5 s for F_1st-X_O2_K)"
+            )
+        out[key] = g
     return out
+
+
+#: tauc + theta below this fraction of tau1 is treated as zero by :func:`tune`.
+DEGENERATE_TAUC = 1e-6

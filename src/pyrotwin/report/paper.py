@@ -258,17 +258,18 @@ def run_paper(
     # 5. closed loops -------------------------------------------------------------------------
     setpoints = [s for s in sc.setpoints if s.at < t_cl]
     steps = [s for s in sc.steps if s.at < t_cl]
-    runs, frames = {}, {}
+    runs, frames, loop_sets = {}, {}, {}
     for label, loops in (
         ("imc", loops_from_gains(plant, imc_gains)),
         ("manual", loops_from_gains(plant, manual_gains)),
     ):
+        loop_sets[label] = loops
         res = st.run(f"closed loop {label}", closed_loop, plant, op, loops, t_cl, setpoints, steps)
         runs[label] = res
         frames[label] = _closed_loop_frame(plant, res)
         write_csv(out / f"closed_loop_{label}.csv", frames[label], float_format="%.10g")
         wrote(f"closed_loop_{label}.csv")
-    metrics = _metrics_table(plant, runs, pairing, setpoints, steps)
+    metrics = _metrics_table(plant, runs, loop_sets, pairing, setpoints, steps)
     write_csv(out / "closed_loop_metrics.csv", metrics)
     wrote("closed_loop_metrics.csv")
 
@@ -382,15 +383,15 @@ def _closed_loop_frame(plant, res):
     return pd.DataFrame(cols)
 
 
-def _metrics_table(plant, runs, pairing, setpoints, steps):
+def _metrics_table(plant, runs, loop_sets, pairing, setpoints, steps):
     import pandas as pd
 
     from pyrotwin.control.loop import loop_metrics
 
-    events = sorted({float(s.at) for s in (*setpoints, *steps)})
+    events = [*setpoints, *steps]
     tables = {}
     for label, res in runs.items():
-        tables[label] = loop_metrics(res, res.info["loops"], events).set_index("output")
+        tables[label] = loop_metrics(res, loop_sets[label], events).set_index("output")
     rows = []
     for _, cv in pairing:
         row = {"output": cv}

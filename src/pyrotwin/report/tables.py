@@ -87,7 +87,7 @@ class Document:
     >>> doc = Document("Demo")
     >>> doc.heading("Gains")
     >>> doc.table(pd.DataFrame({"loop": ["a"], "K": [0.5]}), caption="Table 1: gains.")
-    >>> print(doc.markdown().splitlines()[4])
+    >>> print(doc.markdown().splitlines()[6])
     | loop | K |
     """
 

@@ -602,3 +602,13 @@ def test_tune_errors_name_the_problem():
         tune(fits, [("P_ph", "X_O2_Ca")], tauc={"T_s_burn": 100.0})
     with pytest.raises(ValueError, match="loop v_grate-h_bed"):
         tune(fits, [("v_grate", "h_bed")], tauc={"h_bed": -5000.0})
+
+
+def test_tune_refuses_zero_delay_with_default_tauc():
+    from pyrotwin.analysis.tuning import tune
+
+    fits = {("F_1st", "X_O2_K"): dict(K=0.006, tau1=3332.0, tau2=17.3, tauz=1278.0, taud=1e-15)}
+    with pytest.raises(ValueError, match="give this loop a tauc > 0"):
+        tune(fits, [("F_1st", "X_O2_K")])
+    g = tune(fits, [("F_1st", "X_O2_K")], tauc={"X_O2_K": 10.0})["F_1st-X_O2_K"]
+    assert g.tauc == 10.0 and 0 < g.Kp < 1e6
