@@ -39,6 +39,7 @@ _EXPORTS = {
     # analysis.steptest
     "run_step_tests": "pyrotwin.analysis.steptest",
     "fit_step_tests": "pyrotwin.analysis.steptest",
+    "tune": "pyrotwin.analysis.tuning",
     # control
     "PI": "pyrotwin.control.pi",
     "closed_loop": "pyrotwin.control.loop",

@@ -244,8 +244,10 @@ def test_report_html_figures_load_in_headless_chromium(paper_dir, tmp_path):
     finally:
         check.unlink()
     dom = proc.stdout
-    assert "IMGCHECK" in dom, f"no check output; stderr: {proc.stderr[-2000:]}"
-    block = dom.split("IMGCHECK", 1)[1].split("END", 1)[0].strip().splitlines()
+    marker = '<pre id="imgcheck">'
+    assert marker in dom, f"no check output; stderr: {proc.stderr[-2000:]}"
+    text = dom.split(marker, 1)[1].split("</pre>", 1)[0]
+    block = text.removeprefix("IMGCHECK").split("END", 1)[0].strip().splitlines()
     n = int(block[0])
     lines = block[1:]
     assert n == 6 and len(lines) == 6, block

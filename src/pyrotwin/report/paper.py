@@ -225,7 +225,7 @@ def run_paper(
     wrote("step_tests.csv", "step_tests_meta.json")
 
     # 3. fits ---------------------------------------------------------------------------------
-    fits = st.run("fits", fit_step_tests, tests)
+    fits = st.run("fits", fit_step_tests, tests, workers=workers or os.cpu_count() or 1)
     fits.save(out / "fits.csv")
     wrote("fits.csv")
     fit_frame = fits.to_frame()
