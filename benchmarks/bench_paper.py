@@ -4,10 +4,10 @@ Runs :func:`pyrotwin.report.paper.run_paper` at the given resolution into a temp
 (or ``--out``) and prints the wall time of every stage. Side by side, the naive route of the
 same workflow: the 28 step tests and the two closed loops integrated with SciPy
 ``solve_ivp(method="BDF")`` on the DAE reduced to an ODE (g = 0 solved at every call, finite-
-difference Jacobian). Running it whole would take hours, so one naive step test is run for
-``--naive-hours`` of plant time and the workflow's naive cost is extrapolated: (28 step tests
-+ 2 closed loops of 50 h) × the measured naive cost per plant hour × their plant hours. The
-printout says that it is an extrapolation.
+difference Jacobian): one naive 30 h step test is run (whole, or extrapolated from the time
+reached within ``--naive-budget``) and counted 28 times, and the naive 50 h closed loop is run
+within the budget and counted twice as a lower bound when it does not finish. The printout
+says which numbers are measured, extrapolated or bounds.
 
 Run: ``.venv/bin/python benchmarks/bench_paper.py [--resolution default] [--workers 2]``
 """
@@ -29,7 +29,7 @@ def main() -> None:
     ap.add_argument("--resolution", default="default")
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--out", default=None)
-    ap.add_argument("--naive-hours", type=float, default=0.5)
+    ap.add_argument("--naive-budget", type=float, default=300.0, help="wall-time cap [s]")
     ap.add_argument("--no-naive", action="store_true")
     args = ap.parse_args()
 
@@ -49,36 +49,54 @@ def main() -> None:
     if args.no_naive:
         return
 
+    from bench_closed_loop import naive as naive_closed_loop
     from bench_steady_state import naive_bdf
 
+    from pyrotwin.control.loop import load_scenario, load_tuning
     from pyrotwin.plant.pyro import Plant
-    from pyrotwin.solve.plant_api import steady_state
     from pyrotwin.solve.results import OperatingPoint
 
     plant = Plant(resolution=args.resolution)
-    op = (
-        OperatingPoint.load(out / "operating_point.json")
-        if (out / "operating_point.json").is_file()
-        else steady_state(plant)
-    )
+    op = OperatingPoint.load(out / "operating_point.json")
+    # 1. one naive 30 h step test (+1 % F_f_K), run whole unless it exceeds the budget
     u = op.u_array.copy()
     u[plant.mv_names.index("F_f_K")] *= 1.01
-    t_naive = args.naive_hours * 3600.0
+    horizon = 30 * 3600.0
     w0 = time.perf_counter()
-    info = naive_bdf(plant.dae, op.x_array, op.y_array, u, op.d_array, t_naive, budget=600.0)
-    wall = time.perf_counter() - w0
-    reached = float(info["t_reached"])
-    per_hour = wall / max(reached / 3600.0, 1e-9)
-    plant_hours = 28 * 30.0 + 2 * 50.0
-    est = per_hour * plant_hours
+    nv = naive_bdf(
+        plant.dae, op.x_array, op.y_array, u, op.d_array, horizon, budget=args.naive_budget
+    )
+    step_wall = time.perf_counter() - w0
+    step_done = nv["x"] is not None
+    step_est = step_wall if step_done else step_wall * horizon / max(nv["t_reached"], 1.0)
+    # 2. the naive 50 h closed loop (manual tuning): a lower bound at the budget
+    sc = load_scenario()
+    cl_out, _ = naive_closed_loop(plant, op, sc, load_tuning(), args.naive_budget)
+    cl_done = cl_out["x"] is not None
+    cl_wall = cl_out["wall"]
+    n_steps = 28
+    naive_total = n_steps * step_est + 2 * cl_wall
+    print("\nnaive route (SciPy solve_ivp BDF on the reduced ODE, finite-difference Jacobian):")
     print(
-        f"\nnaive route: solve_ivp(BDF) reached {reached / 3600:.3g} h of plant time in "
-        f"{wall:.1f} s ({per_hour:.1f} s per plant hour at the start of a step test, where "
-        "the steps are shortest)"
+        f"  one 30 h step test: {step_wall:.1f} s "
+        + (
+            "(run whole)"
+            if step_done
+            else f"(stopped at {nv['t_reached'] / 3600:.2f} h; {step_est:.0f} s extrapolated)"
+        )
     )
     print(
-        f"extrapolated to the workflow's {plant_hours:.0f} plant hours: ≈ {est:.0f} s "
-        f"(≈ {est / 3600:.1f} h), ratio ≈ {est / total:.0f}× (an extrapolation, not a run)"
+        f"  50 h closed loop: {cl_wall:.1f} s, "
+        + (
+            "finished"
+            if cl_done
+            else f"stopped at {cl_out['t_reached'] / 3600:.2f} h of 50 h (a lower bound)"
+        )
+    )
+    bound = "" if (step_done and cl_done) else "≥ "
+    print(
+        f"  the workflow's 28 step tests + 2 closed loops: {bound}{naive_total:.0f} s "
+        f"vs pyrotwin's whole paper run {total:.1f} s: ratio {bound}{naive_total / total:.0f}×"
     )
 
 
