@@ -338,3 +338,13 @@ def test_tuning_file_errors(tmp_path, text, match):
     path.write_text(text)
     with pytest.raises(ValueError, match=match):
         load_tuning(path)
+
+
+def test_unknown_names_in_the_pairing_are_suggested(tmp_path):
+    path = tmp_path / "scenario.toml"
+    path.write_text(_GOOD.replace('[["F_f_K", "T_s_burn"]]', '[["F_f_KK", "T_s_burn"]]'))
+    with pytest.raises(ValueError, match="did you mean 'F_f_K'"):
+        load_scenario(path)
+    path.write_text(_GOOD.replace('[["F_f_K", "T_s_burn"]]', '[["F_f_K", "T_sburn"]]'))
+    with pytest.raises(ValueError, match="did you mean 'T_s_burn'"):
+        load_scenario(path)
