@@ -1406,7 +1406,7 @@ def main(argv: list[str] | None = None) -> int:
     _configure_logging(args.verbose)
     try:
         return int(args.func(args) or 0)
-    except (CLIError, SolverError, ValueError, KeyError, FileNotFoundError) as exc:
+    except (CLIError, SolverError, ValueError, KeyError, OSError, ImportError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"pyrotwin {args.command}: error: {_one_line(msg)}", file=sys.stderr)
         return 2

@@ -282,3 +282,25 @@ def test_bad_horizon_is_a_clear_error(tmp_path, capsys):
     rc = main(["paper", "--resolution", "coarse", "--hours", "0", "--out", str(tmp_path)])
     assert rc == 2
     assert "--hours" in capsys.readouterr().err
+
+
+def test_unreachable_scheduler_fails_before_the_plant_is_built(tmp_path, capsys):
+    import time
+
+    t0 = time.perf_counter()
+    rc = main(
+        [
+            "paper",
+            "--resolution",
+            "coarse",
+            "--scheduler",
+            "tcp://127.0.0.1:1",
+            "--out",
+            str(tmp_path),
+        ]
+    )
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "cannot reach the Dask scheduler at 'tcp://127.0.0.1:1'" in err
+    assert time.perf_counter() - t0 < 30.0
+    assert not (tmp_path / "steady_state.json").exists()

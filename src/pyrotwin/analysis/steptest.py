@@ -622,30 +622,43 @@ def _run_pool(tasks, workers: int, report) -> list[_Outcome]:
     return out
 
 
-def _run_dask(scheduler, tasks, report) -> list[_Outcome]:
+def connect_scheduler(address: str):
+    """A ``dask.distributed.Client`` connected to the scheduler at ``address``.
+
+    Raises
+    ------
+    ImportError
+        Dask distributed is not installed.
+    ConnectionError
+        The scheduler cannot be reached within the timeout (naming the address).
+    ValueError
+        ``address`` is not a usable scheduler address.
+    """
     try:
         from dask.distributed import Client
-        from dask.distributed import as_completed as dask_completed
     except ImportError as err:
         raise ImportError(
             'run_step_tests(scheduler=...) needs Dask distributed: pip install "dask[distributed]"'
             ' (or pip install "pyrotwin[parallel]")'
         ) from err
+    try:
+        return Client(address, timeout=f"{SCHEDULER_TIMEOUT_S:g}s", set_as_default=False)
+    except (OSError, TimeoutError) as err:
+        raise ConnectionError(
+            f"scheduler: cannot reach the Dask scheduler at {address!r} within "
+            f"{SCHEDULER_TIMEOUT_S:g} s ({type(err).__name__}: {err})"
+        ) from None
+    except ValueError as err:
+        raise ValueError(
+            f"scheduler: {address!r} is not a usable Dask scheduler address ({err})"
+        ) from None
+
+
+def _run_dask(scheduler, tasks, report) -> list[_Outcome]:
     own = isinstance(scheduler, str)
-    if own:
-        try:
-            client = Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT_S:g}s", set_as_default=False)
-        except (OSError, TimeoutError) as err:
-            raise ConnectionError(
-                f"scheduler: cannot reach the Dask scheduler at {scheduler!r} within "
-                f"{SCHEDULER_TIMEOUT_S:g} s ({type(err).__name__}: {err})"
-            ) from None
-        except ValueError as err:
-            raise ValueError(
-                f"scheduler: {scheduler!r} is not a usable Dask scheduler address ({err})"
-            ) from None
-    else:
-        client = scheduler
+    client = connect_scheduler(scheduler) if own else scheduler
+    from dask.distributed import as_completed as dask_completed
+
     out: list[_Outcome | None] = [None] * len(tasks)
     try:
         futures = [client.submit(_run_task, task, pure=False) for task in tasks]

@@ -165,16 +165,6 @@ def run_paper(
     -------
     PaperRun
     """
-    import pandas as pd
-
-    from pyrotwin.analysis.linearize import linearize
-    from pyrotwin.analysis.rga import rga_analysis, rga_number
-    from pyrotwin.analysis.steptest import fit_step_tests, run_step_tests
-    from pyrotwin.analysis.tuning import tune
-    from pyrotwin.control.loop import closed_loop, load_scenario, load_tuning, loops_from_gains
-    from pyrotwin.plant.pyro import Plant
-    from pyrotwin.solve.plant_api import steady_state
-
     if not (isinstance(horizon, int | float) and math.isfinite(horizon) and horizon > 0):
         raise ValueError(f"horizon must be a positive number of seconds, got {horizon!r}")
     if workers is not None and scheduler is not None:
@@ -186,11 +176,65 @@ def run_paper(
         manifest.unlink()  # the folder is being rewritten: it is incomplete until the end
     st = _Stages(log)
     files: list[str] = []
+    # inputs that can be checked before any plant is built
+    own_client = None
+    if isinstance(scheduler, str):  # reach the scheduler now, not after the steady state
+        from pyrotwin.analysis.steptest import connect_scheduler
+
+        scheduler = own_client = connect_scheduler(scheduler)
+    try:
+        return _run(
+            out,
+            manifest,
+            st,
+            files,
+            scheduler,
+            resolution,
+            params,
+            workers,
+            horizon,
+            closed_loop_hours,
+            scenario,
+            manual,
+            imc,
+            log,
+            progress,
+        )
+    finally:
+        if own_client is not None:
+            own_client.close()
+
+
+def _run(
+    out,
+    manifest,
+    st,
+    files,
+    scheduler,
+    resolution,
+    params,
+    workers,
+    horizon,
+    closed_loop_hours,
+    scenario,
+    manual,
+    imc,
+    log,
+    progress,
+):
+    import pandas as pd
+
+    from pyrotwin.analysis.linearize import linearize
+    from pyrotwin.analysis.rga import rga_analysis, rga_number
+    from pyrotwin.analysis.steptest import fit_step_tests, run_step_tests
+    from pyrotwin.analysis.tuning import tune
+    from pyrotwin.control.loop import closed_loop, load_scenario, load_tuning, loops_from_gains
+    from pyrotwin.plant.pyro import Plant
+    from pyrotwin.solve.plant_api import steady_state
 
     def wrote(*names):
         files.extend(str(n) for n in names)
 
-    # inputs that can be checked before any plant is built
     sc = load_scenario(scenario)
     imc_cfg = load_imc_tuning(imc)
     manual_gains = load_tuning(manual)
