@@ -61,6 +61,7 @@ def write_csv(path: str | os.PathLike, frame, **kwargs) -> Path:
 
 
 _CODE = re.compile(r"`([^`]+)`")
+_NUMERIC = re.compile(r"^[−+-]?(\d|\.\d|∞|–$)")
 _BOLD = re.compile(r"\*\*([^*]+)\*\*")
 _EMPH = re.compile(r"(?<![\w*])\*([^*\s][^*]*)\*(?![\w*])")
 
@@ -161,7 +162,13 @@ class Document:
             elif b.kind == "table":
                 head = "".join(f"<th>{_inline_html(c)}</th>" for c in p["columns"])
                 rows = "".join(
-                    "<tr>" + "".join(f"<td>{_inline_html(v)}</td>" for v in r) + "</tr>"
+                    "<tr>"
+                    + "".join(
+                        ("<td>" if _NUMERIC.match(v) else '<td class="text">')
+                        + f"{_inline_html(v)}</td>"
+                        for v in r
+                    )
+                    + "</tr>"
                     for r in p["rows"]
                 )
                 cap = f"<caption>{_inline_html(p['caption'])}</caption>" if p["caption"] else ""
@@ -196,7 +203,7 @@ table {{ border-collapse: collapse; margin: 1em 0; font-size: 0.88em; }}
 caption {{ caption-side: top; text-align: left; font-style: italic; padding-bottom: 0.3em; }}
 th, td {{ border: 1px solid #bbb; padding: 0.25em 0.55em; text-align: right; }}
 th {{ background: #eef; }}
-td:first-child, th:first-child {{ text-align: left; }}
+td:first-child, th:first-child, td.text {{ text-align: left; }}
 figure {{ margin: 1.5em 0; }}
 figure img {{ max-width: 100%; border: 1px solid #ddd; }}
 figcaption {{ font-style: italic; margin-top: 0.4em; }}
