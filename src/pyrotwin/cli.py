@@ -1085,8 +1085,7 @@ def cmd_closed_loop(args) -> int:
         res = closed_loop(plant, op, loops, t_end, setpoints, steps, progress=progress.simulation)
         progress.done()
         sim_s = time.perf_counter() - t1
-    events = sorted({float(s.at) for s in (*setpoints, *steps)})
-    metrics = loop_metrics(res, loops, events)
+    metrics = loop_metrics(res, loops, [*setpoints, *steps])
     out = Path(args.out)
     label = tuning if tuning in ("imc", "manual") else Path(tuning).stem
     res.save(out / f"closed_loop_{label}.csv")
