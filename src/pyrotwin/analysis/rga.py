@@ -622,6 +622,40 @@ class RGAResult:
         df.columns.name = "input"
         return df
 
+    def plot(self, ax=None, pairing: str | None = "sequential"):
+        """Λ as an annotated heat map coloured by |λ − 1| (log scale, clipped to 1e-2…1e2), with
+        the cells of a pairing (``"sequential"``, ``"assignment"`` or None) outlined; returns
+        the axes. (The report's two-panel figure is ``pyrotwin.report.figures.rga_figure``.)"""
+        if ax is None:
+            import matplotlib.pyplot as plt
+
+            _, ax = plt.subplots(figsize=(1.0 + 0.9 * len(self.cols), 0.8 + 0.6 * len(self.rows)))
+        from matplotlib.colors import LogNorm
+        from matplotlib.patches import Rectangle
+
+        L = np.real(np.asarray(self.L))
+        dev = np.clip(np.abs(L - 1.0), 1e-2, 1e2)
+        ax.imshow(dev, cmap="Greys", norm=LogNorm(1e-2, 1e2), aspect="auto")
+        for i in range(L.shape[0]):
+            for j in range(L.shape[1]):
+                ax.text(
+                    j,
+                    i,
+                    f"{L[i, j]:.3g}",
+                    ha="center",
+                    va="center",
+                    fontsize=8,
+                    color="white" if dev[i, j] > 10 else "black",
+                )
+        if pairing is not None:
+            for r, c, _ in self.pairings()[pairing]:
+                i, j = self.rows.index(r), self.cols.index(c)
+                ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, ec="tab:red", lw=2))
+        ax.set_xticks(range(len(self.cols)), self.cols, rotation=45, ha="right")
+        ax.set_yticks(range(len(self.rows)), self.rows)
+        ax.set_title("RGA Λ" + (f" ({pairing} pairing outlined)" if pairing else ""))
+        return ax
+
     def save(self, path: str | os.PathLike) -> Path:
         """Write Λ as CSV (header ``output,<inputs...>``, one row per output) atomically.
 

@@ -564,3 +564,16 @@ def test_niederlinski_rejects_bad_input():
         niederlinski([[1.0, np.inf], [0.0, 1.0]], [(0, 0), (1, 1)])
     with pytest.raises(ValueError, match=r"'xd' is not a row; did you mean 'xD'\?"):
         niederlinski(LV, [("xd", "L"), ("xB", "V")], ["xD", "xB"], ["L", "V"])
+
+
+def test_rga_result_plot_outlines_the_pairing():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from pyrotwin.analysis.rga import rga_analysis
+
+    res = rga_analysis([[87.8, -86.4], [108.2, -109.6]], ["xD", "xB"], ["L", "V"])
+    ax = res.plot()
+    assert len(ax.patches) == 2 and len(ax.texts) == 4
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["L", "V"]
+    assert len(res.plot(pairing=None).patches) == 0
