@@ -41,13 +41,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from _common import plant_and_op  # noqa: E402
 from bench_steady_state import naive_bdf  # noqa: E402
 
 from pyrotwin.control import loop as cl  # noqa: E402
-from pyrotwin.plant.pyro import Plant  # noqa: E402
 from pyrotwin.solve import integrate as integ  # noqa: E402
-from pyrotwin.solve import plant_api  # noqa: E402
-from pyrotwin.solve.results import OperatingPoint  # noqa: E402
 from pyrotwin.solve.steady import solve_consistent_y  # noqa: E402
 
 DT = 36.0
@@ -120,17 +118,7 @@ def main() -> None:
         f"{[s.at for s in sc.steps]} s), outputs every {DT:g} s, rtol {RTOL:g}; load average "
         f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores"
     )
-    t0 = time.perf_counter()
-    plant = Plant(resolution=args.resolution)
-    print(f"  plant: {plant.n_x} + {plant.n_y} states, built in {time.perf_counter() - t0:.2f} s")
-    t0 = time.perf_counter()
-    if args.op:
-        o = OperatingPoint.load(args.op)
-        op = plant_api.operating_point(plant, o.x_array, o.y_array, o.u_array, o.d_array)
-        print(f"  operating point read from {args.op}")
-    else:
-        op = plant_api.steady_state(plant)
-        print(f"  steady state from the built-in guess: {time.perf_counter() - t0:.2f} s")
+    plant, op = plant_and_op(args.resolution, args.op)
     loops = cl.load_tuning(args.tuning, plant=plant)
     print("  loops: " + ", ".join(f"{lp.name} (Kp {lp.Kp:g}, Ki {lp.Ki:g})" for lp in loops))
 

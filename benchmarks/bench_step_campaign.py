@@ -38,10 +38,9 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
+from _common import plant_and_op  # noqa: E402
+
 from pyrotwin.analysis.steptest import fit_step_tests, run_step_tests  # noqa: E402
-from pyrotwin.plant.pyro import Plant  # noqa: E402
-from pyrotwin.solve import plant_api  # noqa: E402
-from pyrotwin.solve.results import OperatingPoint  # noqa: E402
 
 HOURS = 30.0
 
@@ -72,17 +71,7 @@ def main() -> None:
         f"{args.hours:g} h each, outputs every 36 s + every 1 s to 300 s, rtol 1e-6, "
         f"{os.cpu_count()} cores; load average before: {os.getloadavg()[0]:.2f}"
     )
-    t0 = time.perf_counter()
-    plant = Plant(resolution=args.resolution)
-    print(f"  plant: {plant.n_x} + {plant.n_y} states, built in {time.perf_counter() - t0:.2f} s")
-    t0 = time.perf_counter()
-    if args.op:
-        o = OperatingPoint.load(args.op)
-        op = plant_api.operating_point(plant, o.x_array, o.y_array, o.u_array, o.d_array)
-        print(f"  operating point read from {args.op}")
-    else:
-        op = plant_api.steady_state(plant)
-        print(f"  steady state from the built-in guess: {time.perf_counter() - t0:.2f} s")
+    plant, op = plant_and_op(args.resolution, args.op)
 
     rows = []
     t0 = time.perf_counter()

@@ -37,12 +37,12 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from _common import plant_and_op  # noqa: E402
 from bench_steady_state import naive_bdf  # noqa: E402
 
-from pyrotwin.plant.pyro import Plant  # noqa: E402
 from pyrotwin.solve import integrate as integ  # noqa: E402
 from pyrotwin.solve import plant_api  # noqa: E402
-from pyrotwin.solve.results import OperatingPoint, Step  # noqa: E402
+from pyrotwin.solve.results import Step  # noqa: E402
 
 HOURS = 30.0
 DT = 36.0
@@ -197,17 +197,7 @@ def main() -> None:
         f"step-test benchmark, resolution {args.resolution}: +1 % F_f_K at t = 0, {HOURS:g} h, "
         f"outputs every {DT:g} s, rtol {RTOL:g}"
     )
-    t0 = time.perf_counter()
-    plant = Plant(resolution=args.resolution)
-    print(f"  plant: {plant.n_x} + {plant.n_y} states, built in {time.perf_counter() - t0:.2f} s")
-    t0 = time.perf_counter()
-    if args.op:
-        o = OperatingPoint.load(args.op)
-        op = plant_api.operating_point(plant, o.x_array, o.y_array, o.u_array, o.d_array)
-        print(f"  operating point read from {args.op}")
-    else:
-        op = plant_api.steady_state(plant)
-        print(f"  steady state from the built-in guess: {time.perf_counter() - t0:.2f} s")
+    plant, op = plant_and_op(args.resolution, args.op)
 
     # 1. the job
     integ.clear_cache()

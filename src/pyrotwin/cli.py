@@ -985,12 +985,11 @@ def _parse_tauc(items) -> dict[str, float]:
 
 def cmd_tune(args) -> int:
     """``pyrotwin tune --fits DIR``: SIMC PI gains of the paper's pairing (pi_gains.csv)."""
-    import pandas as pd
 
     from pyrotwin.analysis.steptest import StepFits
     from pyrotwin.analysis.tuning import tune
     from pyrotwin.control.loop import load_scenario, load_tuning
-    from pyrotwin.report.paper import load_imc_tuning
+    from pyrotwin.report.paper import load_imc_tuning, pi_gains_frame
     from pyrotwin.report.tables import write_csv
 
     src = Path(args.fits)
@@ -1001,24 +1000,7 @@ def cmd_tune(args) -> int:
     pairing = list(load_scenario(args.scenario).pairing)
     tauc = {**load_imc_tuning(args.imc)["tauc"], **_parse_tauc(args.tauc)}
     gains = tune(fits, pairing, tauc=tauc or None)
-    manual = {f"{lp.mv}-{lp.cv}": lp for lp in load_tuning(args.manual)}
-    rows = []
-    for mv, cv in pairing:
-        g = gains[f"{mv}-{cv}"]
-        m = manual.get(f"{mv}-{cv}")
-        rows.append(
-            {
-                "input": mv,
-                "output": cv,
-                "Kp_imc": g.Kp,
-                "Ki_imc": g.Ki,
-                "tauc": g.tauc,
-                "theta": g.theta,
-                "Kp_manual": m.Kp if m else math.nan,
-                "Ki_manual": m.Ki if m else math.nan,
-            }
-        )
-    frame = pd.DataFrame(rows)
+    frame = pi_gains_frame(pairing, gains, load_tuning(args.manual))
     out = Path(args.out)
     write_csv(out / "pi_gains.csv", frame)
     if args.json:

@@ -609,17 +609,23 @@ def _run_pool(tasks, workers: int, report) -> list[_Outcome]:
     ):
         futures = {pool.submit(_run_task, task): k for k, task in enumerate(tasks)}
         try:
-            for fut in as_completed(futures):
-                k = futures[fut]
-                try:
-                    out[k] = fut.result()
-                except Exception as err:
-                    raise _with_note(err, _label(tasks[k].input, tasks[k].size)) from None
-                report(_label(tasks[k].input, tasks[k].size))
+            _collect(as_completed(futures), futures.__getitem__, tasks, out, report)
         except BaseException:
             pool.shutdown(wait=True, cancel_futures=True)
             raise
     return out
+
+
+def _collect(done, index_of, tasks, out, report) -> None:
+    """Store the results of finished futures (any executor) in task order, reporting each;
+    a failed test re-raises with a note naming it."""
+    for fut in done:
+        k = index_of(fut)
+        try:
+            out[k] = fut.result()
+        except Exception as err:
+            raise _with_note(err, _label(tasks[k].input, tasks[k].size)) from None
+        report(_label(tasks[k].input, tasks[k].size))
 
 
 def connect_scheduler(address: str):
@@ -664,13 +670,7 @@ def _run_dask(scheduler, tasks, report) -> list[_Outcome]:
         futures = [client.submit(_run_task, task, pure=False) for task in tasks]
         index = {f.key: k for k, f in enumerate(futures)}
         try:
-            for fut in dask_completed(futures):
-                k = index[fut.key]
-                try:
-                    out[k] = fut.result()
-                except Exception as err:
-                    raise _with_note(err, _label(tasks[k].input, tasks[k].size)) from None
-                report(_label(tasks[k].input, tasks[k].size))
+            _collect(dask_completed(futures), lambda f: index[f.key], tasks, out, report)
         except BaseException:
             client.cancel(futures)
             raise

@@ -20,13 +20,13 @@ wall time of each stage, so a folder without it comes from an interrupted run.
 
 from __future__ import annotations
 
-import json
+import contextlib
 import math
 import os
 import sys
 import time
 import tomllib
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -34,17 +34,22 @@ from pathlib import Path
 import numpy as np
 
 from pyrotwin._io import write_json
-from pyrotwin.report.tables import Document, write_csv
+from pyrotwin.report.tables import write_csv
 
-__all__ = ["run_paper", "PaperRun", "PAPER_RGA_ROWS", "PAPER_RGA_COLS", "load_imc_tuning"]
+__all__ = [
+    "run_paper",
+    "PaperRun",
+    "PAPER_RGA_ROWS",
+    "PAPER_RGA_COLS",
+    "load_imc_tuning",
+    "pi_gains_frame",
+]
 
 #: Row (output) and column (input) order of the paper's Table 3.
 PAPER_RGA_ROWS = ("X_O2_Ca", "X_CaO", "X_O2_K", "T_s_burn", "F_clink", "T_clinker", "h_bed")
 PAPER_RGA_COLS = ("v_grate", "P_ph", "F_feed", "F_f_Ca", "F_f_K", "F_1st", "F_cool")
 #: Frequencies of the Λ(jω) plot [rad/s].
 OMEGA = np.logspace(-6.0, 0.0, 49)
-
-SIZE_LABEL = {-0.01: "m1 (−1 %)", -0.005: "m2 (−0.5 %)", 0.01: "p1 (+1 %)", 0.005: "p2 (+0.5 %)"}
 
 
 def load_imc_tuning(path: str | os.PathLike | None = None) -> dict:
@@ -171,118 +176,197 @@ def run_paper(
         raise ValueError("give either workers or scheduler, not both")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    manifest = out / "manifest.json"
-    if manifest.exists():
-        manifest.unlink()  # the folder is being rewritten: it is incomplete until the end
-    st = _Stages(log)
-    files: list[str] = []
-    # inputs that can be checked before any plant is built
-    own_client = None
-    if isinstance(scheduler, str):  # reach the scheduler now, not after the steady state
-        from pyrotwin.analysis.steptest import connect_scheduler
+    with contextlib.ExitStack() as stack:
+        if isinstance(scheduler, str):  # reach the scheduler now, not after the steady state
+            from pyrotwin.analysis.steptest import connect_scheduler
 
-        scheduler = own_client = connect_scheduler(scheduler)
-    try:
-        return _run(
-            out,
-            manifest,
-            st,
-            files,
-            scheduler,
-            resolution,
-            params,
-            workers,
-            horizon,
-            closed_loop_hours,
-            scenario,
-            manual,
-            imc,
-            log,
-            progress,
+            scheduler = connect_scheduler(scheduler)
+            stack.callback(scheduler.close)
+        import pandas as pd
+
+        from pyrotwin.analysis.steptest import fit_step_tests, run_step_tests
+        from pyrotwin.analysis.tuning import tune
+        from pyrotwin.cli import steady_summary
+        from pyrotwin.control.loop import closed_loop, load_scenario, load_tuning, loops_from_gains
+        from pyrotwin.plant.pyro import Plant
+        from pyrotwin.report.compare import build_report
+        from pyrotwin.solve.plant_api import steady_state
+
+        manifest = out / "manifest.json"
+        if manifest.exists():
+            manifest.unlink()  # the folder is being rewritten: it is incomplete until the end
+        st = _Stages(log)
+        files: list[str] = []
+
+        def wrote(*names):
+            files.extend(str(n) for n in names)
+
+        sc = load_scenario(scenario)
+        imc_cfg = load_imc_tuning(imc)
+        manual_gains = load_tuning(manual)
+        t_cl = sc.t_end if closed_loop_hours is None else float(closed_loop_hours) * 3600.0
+        if not (math.isfinite(t_cl) and t_cl > 0):
+            raise ValueError(f"closed_loop_hours must be positive, got {closed_loop_hours!r}")
+
+        # 1. plant and steady state ------------------------------------------------------------
+        plant = st.run("build plant", Plant, params=params, resolution=resolution)
+        op = st.run("steady state", steady_state, plant)
+        summary = steady_summary(plant, op, st.timings["build plant"] + st.timings["steady state"])
+        write_json(out / "steady_state.json", summary)
+        op.save(out / "operating_point.json")
+        wrote("steady_state.json", "operating_point.json")
+
+        # 2. step tests ---------------------------------------------------------------------------
+        inputs = [*plant.mv_names, "F_feed"]
+        tests = st.run(
+            "step tests",
+            run_step_tests,
+            plant,
+            op,
+            inputs=inputs,
+            horizon=horizon,
+            workers=workers,
+            scheduler=scheduler,
+            progress=True if progress else None,
         )
-    finally:
-        if own_client is not None:
-            own_client.close()
+        tests.save(out)
+        wrote("step_tests.csv", "step_tests_meta.json")
+
+        # 3. fits ---------------------------------------------------------------------------------
+        fits = st.run("fits", fit_step_tests, tests, workers=workers or os.cpu_count() or 1)
+        fits.save(out / "fits.csv")
+        wrote("fits.csv")
+        fit_frame = fits.to_frame()
+
+        # 4. tuning -------------------------------------------------------------------------------
+        pairing = list(sc.pairing)
+        imc_gains = st.run("tuning", tune, fits, pairing, tauc=imc_cfg["tauc"] or None)
+        gains_frame = pi_gains_frame(pairing, imc_gains, manual_gains)
+        write_csv(out / "pi_gains.csv", gains_frame)
+        wrote("pi_gains.csv")
+
+        # 5. closed loops -------------------------------------------------------------------------
+        setpoints = [s for s in sc.setpoints if s.at < t_cl]
+        steps = [s for s in sc.steps if s.at < t_cl]
+        runs, frames, loop_sets = {}, {}, {}
+        for label, loops in (
+            ("imc", loops_from_gains(plant, imc_gains)),
+            ("manual", loops_from_gains(plant, manual_gains)),
+        ):
+            loop_sets[label] = loops
+            res = st.run(
+                f"closed loop {label}", closed_loop, plant, op, loops, t_cl, setpoints, steps
+            )
+            runs[label] = res
+            frames[label] = _closed_loop_frame(plant, res)
+            write_csv(out / f"closed_loop_{label}.csv", frames[label], float_format="%.10g")
+            wrote(f"closed_loop_{label}.csv")
+        metrics = _metrics_table(plant, runs, loop_sets, pairing, setpoints, steps)
+        write_csv(out / "closed_loop_metrics.csv", metrics)
+        wrote("closed_loop_metrics.csv")
+
+        # 6. RGA ----------------------------------------------------------------------------------
+        pi_pairs = [(cv, mv) for mv, cv in pairing] + [("F_clink", "F_feed")]
+        cols = [c for c in PAPER_RGA_COLS if c in (*plant.mv_names, "F_feed")]
+        rga = st.run("RGA", _rga_study, plant, op, cols, pi_pairs)
+        write_csv(out / "rga0.csv", rga["frame"])
+        write_csv(out / "pairing.csv", rga["pairing"])
+        wrote("rga0.csv", "pairing.csv")
+
+        def three_zone():
+            plant3 = Plant(params=params, resolution=resolution, cooler_air_zones=3)
+            u3 = {k: v for k, v in op.u.items() if k != "F_cool"}
+            for k in ("F_cool_1", "F_cool_23", "F_cool_45"):
+                u3[k] = op.u["F_cool"]
+            warm = op if (plant3.n_x == plant.n_x and plant3.n_y == plant.n_y) else None
+            op3 = steady_state(plant3, u3, op.d, warm=warm)
+            return _rga_study(plant3, op3, [*plant3.mv_names, "F_feed"])
+
+        rga3 = st.run("RGA 3-zone", three_zone)
+        write_csv(out / "rga_3zone.csv", rga3["frame"])
+        write_csv(out / "pairing_3zone.csv", rga3["pairing"])
+        wrote("rga_3zone.csv", "pairing_3zone.csv")
+
+        # 7. responsiveness -----------------------------------------------------------------------
+        resp = tests.responsiveness(0.01)
+        resp_frame = resp.reset_index().rename(columns={resp.index.name or "index": "output"})
+        write_csv(out / "responsiveness.csv", resp_frame)
+        wrote("responsiveness.csv")
+
+        # 8. figures and report -------------------------------------------------------------------
+        figs = st.run(
+            "figures",
+            _figures,
+            out,
+            plant,
+            tests,
+            fit_frame,
+            frames,
+            rga,
+            resp,
+            pairing,
+            t_cl,
+        )
+        wrote(*figs)
+        doc = build_report(
+            plant=plant,
+            op=op,
+            summary=summary,
+            tests=tests,
+            fits=fit_frame,
+            gains=gains_frame,
+            imc_cfg=imc_cfg,
+            manual=manual_gains,
+            metrics=metrics,
+            frames=frames,
+            rga=rga,
+            rga3=rga3,
+            resp=resp,
+            pairing=pairing,
+            scenario=sc,
+            t_cl=t_cl,
+            timings=st.timings,
+            horizon=horizon,
+        )
+        doc.write(out)
+        wrote("report.md", "report.html")
+        st.timings["total"] = time.perf_counter() - st.t0
+        result = PaperRun(out=out, files=files, timings=dict(st.timings))
+        result.summary = {
+            "resolution": resolution,
+            "n_x": plant.n_x,
+            "n_y": plant.n_y,
+            "paired_fits": [
+                {k: _jsonable(v) for k, v in r.items()}
+                for r in fit_frame.merge(
+                    pd.DataFrame(pairing, columns=["input", "output"]), on=["input", "output"]
+                ).to_dict("records")
+            ],
+            "rga_number": rga["numbers"],
+        }
+        write_json(manifest, {"files": files, "timings_s": result.timings, **result.summary})
+        st.log(f"wrote {len(files)} files to {out} in {result.timings['total']:.1f} s")
+        return result
 
 
-def _run(
-    out,
-    manifest,
-    st,
-    files,
-    scheduler,
-    resolution,
-    params,
-    workers,
-    horizon,
-    closed_loop_hours,
-    scenario,
-    manual,
-    imc,
-    log,
-    progress,
-):
+def _jsonable(v):
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+# ---- helpers of the stages -------------------------------------------------------------------
+def pi_gains_frame(pairing, imc, manual):
+    """The ``pi_gains.csv`` table: per loop of ``pairing`` the IMC gains (``tune`` output,
+    ``"mv-cv"`` -> PIGains) with τc and θ, and the manual gains (Loops; NaN where missing)."""
     import pandas as pd
 
-    from pyrotwin.analysis.linearize import linearize
-    from pyrotwin.analysis.rga import rga_analysis, rga_number
-    from pyrotwin.analysis.steptest import fit_step_tests, run_step_tests
-    from pyrotwin.analysis.tuning import tune
-    from pyrotwin.control.loop import closed_loop, load_scenario, load_tuning, loops_from_gains
-    from pyrotwin.plant.pyro import Plant
-    from pyrotwin.solve.plant_api import steady_state
-
-    def wrote(*names):
-        files.extend(str(n) for n in names)
-
-    sc = load_scenario(scenario)
-    imc_cfg = load_imc_tuning(imc)
-    manual_gains = load_tuning(manual)
-    t_cl = sc.t_end if closed_loop_hours is None else float(closed_loop_hours) * 3600.0
-    if not (math.isfinite(t_cl) and t_cl > 0):
-        raise ValueError(f"closed_loop_hours must be positive, got {closed_loop_hours!r}")
-
-    # 1. plant and steady state ------------------------------------------------------------
-    from pyrotwin.cli import steady_summary
-
-    plant = st.run("build plant", Plant, params=params, resolution=resolution)
-    op = st.run("steady state", steady_state, plant)
-    summary = steady_summary(plant, op, st.timings["build plant"] + st.timings["steady state"])
-    write_json(out / "steady_state.json", summary)
-    op.save(out / "operating_point.json")
-    wrote("steady_state.json", "operating_point.json")
-
-    # 2. step tests ---------------------------------------------------------------------------
-    inputs = [*plant.mv_names, "F_feed"]
-    tests = st.run(
-        "step tests",
-        run_step_tests,
-        plant,
-        op,
-        inputs=inputs,
-        horizon=horizon,
-        workers=workers,
-        scheduler=scheduler,
-        progress=True if progress else None,
-    )
-    tests.save(out)
-    wrote("step_tests.csv", "step_tests_meta.json")
-
-    # 3. fits ---------------------------------------------------------------------------------
-    fits = st.run("fits", fit_step_tests, tests, workers=workers or os.cpu_count() or 1)
-    fits.save(out / "fits.csv")
-    wrote("fits.csv")
-    fit_frame = fits.to_frame()
-
-    # 4. tuning -------------------------------------------------------------------------------
-    pairing = list(sc.pairing)
-    imc_gains = st.run("tuning", tune, fits, pairing, tauc=imc_cfg["tauc"] or None)
-    manual_map = {f"{lp.mv}-{lp.cv}": lp for lp in manual_gains}
+    manual_by = {f"{lp.mv}-{lp.cv}": lp for lp in manual}
     rows = []
     for mv, cv in pairing:
-        key = f"{mv}-{cv}"
-        g = imc_gains[key]
-        m = manual_map.get(key)
+        g, m = imc[f"{mv}-{cv}"], manual_by.get(f"{mv}-{cv}")
         rows.append(
             {
                 "input": mv,
@@ -295,136 +379,23 @@ def _run(
                 "Ki_manual": m.Ki if m else math.nan,
             }
         )
-    gains_frame = pd.DataFrame(rows)
-    write_csv(out / "pi_gains.csv", gains_frame)
-    wrote("pi_gains.csv")
-
-    # 5. closed loops -------------------------------------------------------------------------
-    setpoints = [s for s in sc.setpoints if s.at < t_cl]
-    steps = [s for s in sc.steps if s.at < t_cl]
-    runs, frames, loop_sets = {}, {}, {}
-    for label, loops in (
-        ("imc", loops_from_gains(plant, imc_gains)),
-        ("manual", loops_from_gains(plant, manual_gains)),
-    ):
-        loop_sets[label] = loops
-        res = st.run(f"closed loop {label}", closed_loop, plant, op, loops, t_cl, setpoints, steps)
-        runs[label] = res
-        frames[label] = _closed_loop_frame(plant, res)
-        write_csv(out / f"closed_loop_{label}.csv", frames[label], float_format="%.10g")
-        wrote(f"closed_loop_{label}.csv")
-    metrics = _metrics_table(plant, runs, loop_sets, pairing, setpoints, steps)
-    write_csv(out / "closed_loop_metrics.csv", metrics)
-    wrote("closed_loop_metrics.csv")
-
-    # 6. RGA ----------------------------------------------------------------------------------
-    rga = st.run("RGA", _rga_study, plant, op, pairing, linearize, rga_analysis, rga_number)
-    write_csv(out / "rga0.csv", rga["frame"])
-    write_csv(out / "pairing.csv", rga["pairing"])
-    wrote("rga0.csv", "pairing.csv")
-
-    def three_zone():
-        plant3 = Plant(params=params, resolution=resolution, cooler_air_zones=3)
-        u3 = {k: v for k, v in op.u.items() if k != "F_cool"}
-        for k in ("F_cool_1", "F_cool_23", "F_cool_45"):
-            u3[k] = op.u["F_cool"]
-        warm = op if (plant3.n_x == plant.n_x and plant3.n_y == plant.n_y) else None
-        op3 = steady_state(plant3, u3, op.d, warm=warm)
-        return _rga_3zone(plant3, op3, linearize, rga_analysis, rga_number)
-
-    rga3 = st.run("RGA 3-zone", three_zone)
-    write_csv(out / "rga_3zone.csv", rga3["frame"])
-    write_csv(out / "pairing_3zone.csv", rga3["pairing"])
-    wrote("rga_3zone.csv", "pairing_3zone.csv")
-
-    # 7. responsiveness -----------------------------------------------------------------------
-    resp = tests.responsiveness(0.01)
-    resp_frame = resp.reset_index().rename(columns={resp.index.name or "index": "output"})
-    write_csv(out / "responsiveness.csv", resp_frame)
-    wrote("responsiveness.csv")
-
-    # 8. figures and report -------------------------------------------------------------------
-    figs = st.run(
-        "figures",
-        _figures,
-        out,
-        plant,
-        tests,
-        fit_frame,
-        frames,
-        rga,
-        resp,
-        pairing,
-        t_cl,
-    )
-    wrote(*figs)
-    doc = _report(
-        plant,
-        op,
-        summary,
-        tests,
-        fit_frame,
-        gains_frame,
-        imc_cfg,
-        manual_gains,
-        metrics,
-        frames,
-        rga,
-        rga3,
-        resp,
-        pairing,
-        sc,
-        t_cl,
-        st.timings,
-        horizon,
-    )
-    doc.write(out)
-    wrote("report.md", "report.html")
-    st.timings["total"] = time.perf_counter() - st.t0
-    result = PaperRun(out=out, files=files, timings=dict(st.timings))
-    result.summary = {
-        "resolution": resolution,
-        "n_x": plant.n_x,
-        "n_y": plant.n_y,
-        "paired_fits": [
-            {k: _jsonable(v) for k, v in r.items()}
-            for r in fit_frame.merge(
-                pd.DataFrame(pairing, columns=["input", "output"]), on=["input", "output"]
-            ).to_dict("records")
-        ],
-        "rga_number": rga["numbers"],
-    }
-    write_json(manifest, {"files": files, "timings_s": result.timings, **result.summary})
-    log and log(f"wrote {len(files)} files to {out} in {result.timings['total']:.1f} s")
-    return result
+    return pd.DataFrame(rows)
 
 
-def _jsonable(v):
-    if isinstance(v, np.generic):
-        v = v.item()
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
-
-
-# ---- helpers of the stages -------------------------------------------------------------------
 def _closed_loop_frame(plant, res):
-    """t, CVs, set-points, MVs, F_clink and KPIs of a closed-loop result (SI)."""
-    import pandas as pd
-
-    cols = {"t": np.asarray(res.t, float)}
-    for n in plant.cv_names:
-        cols[n] = res[n]
-    for n in plant.cv_names:
-        key = f"r_{n}"
-        if key in res:
-            cols[key] = res[key]
-    for n in plant.mv_names:
-        cols[n] = res[n]
-    cols["F_feed"] = res["F_feed"]
-    for n in ("F_clink", *plant.kpi_names):
-        cols[n] = res[n]
-    return pd.DataFrame(cols)
+    """t, CVs, set-points, MVs, F_feed, F_clink and KPIs of a closed-loop result (SI)."""
+    frame = res.to_frame()
+    cvs = list(plant.cv_names)
+    cols = [
+        "t",
+        *cvs,
+        *(f"r_{n}" for n in cvs if f"r_{n}" in frame),
+        *plant.mv_names,
+        "F_feed",
+        "F_clink",
+        *plant.kpi_names,
+    ]
+    return frame[cols]
 
 
 def _metrics_table(plant, runs, loop_sets, pairing, setpoints, steps):
@@ -461,73 +432,49 @@ def _pairing_rows(method, pairs, res):
     ]
 
 
-def _rga_study(plant, op, pairing, linearize, rga_analysis, rga_number):
+def _rga_study(plant, op, cols, pi_pairs=None):
+    """Λ(0) of the paper's outputs × ``cols``, the sequential and assignment pairings (and the
+    PI pairing ``pi_pairs`` of (output, input), with its Λ(jω) diagonal over ``OMEGA``)."""
     import pandas as pd
 
-    from pyrotwin.analysis.rga import pair_assignment, pair_sequential
-
-    rows = [r for r in PAPER_RGA_ROWS]
-    cols = [c for c in PAPER_RGA_COLS if c in (*plant.mv_names, "F_feed")]
-    lin = linearize(plant, op, inputs=cols, outputs=rows)
-    G0 = lin.dcgain()
-    res = rga_analysis(G0, rows, cols)
-    frame = res.to_frame().reset_index()
-    pi_pairs = [(cv, mv) for mv, cv in pairing] + [("F_clink", "F_feed")]
-    seq = [(o, i) for o, i, _ in pair_sequential(res.L, rows, cols)]
-    asg = [(o, i) for o, i, _ in pair_assignment(res.L, rows, cols)]
-    pairs = {"PI": pi_pairs, "RGA sequential": seq, "RGA assignment": asg}
-    table = []
-    numbers = {}
-    for method, pp in pairs.items():
-        table += _pairing_rows(method, pp, res)
-        numbers[method] = float(np.real(rga_number(res.L, pp, rows, cols)))
-    # diagonal of Λ(jω) for the PI pairing over frequency
-    Gw = lin.freqresp(OMEGA)
-    diag = {f"{i}–{o}": np.empty(OMEGA.size, complex) for o, i in pi_pairs}
-    for k in range(OMEGA.size):
-        Lk = rga_analysis(Gw[k], rows, cols)
-        for o, i in pi_pairs:
-            diag[f"{i}–{o}"][k] = Lk.at(o, i)
-    return {
-        "result": res,
-        "frame": frame,
-        "pairing": pd.DataFrame(table),
-        "pairs": pairs,
-        "numbers": numbers,
-        "G0": G0,
-        "rows": rows,
-        "cols": cols,
-        "diag": diag,
-    }
-
-
-def _rga_3zone(plant3, op3, linearize, rga_analysis, rga_number):
-    import pandas as pd
-
-    from pyrotwin.analysis.rga import pair_assignment, pair_sequential
+    from pyrotwin.analysis.linearize import linearize
+    from pyrotwin.analysis.rga import pair_assignment, pair_sequential, rga_analysis, rga_number
 
     rows = list(PAPER_RGA_ROWS)
-    cols = [*plant3.mv_names, "F_feed"]
-    lin = linearize(plant3, op3, inputs=cols, outputs=rows)
+    lin = linearize(plant, op, inputs=cols, outputs=rows)
     res = rga_analysis(lin.dcgain(), rows, cols)
-    seq = [(o, i) for o, i, _ in pair_sequential(res.L, rows, cols)]
-    asg = [(o, i) for o, i, _ in pair_assignment(res.L, rows, cols)]
-    table = _pairing_rows("RGA sequential", seq, res) + _pairing_rows("RGA assignment", asg, res)
-    return {
+    pairs = {} if pi_pairs is None else {"PI": list(pi_pairs)}
+    pairs["RGA sequential"] = [(o, i) for o, i, _ in pair_sequential(res.L, rows, cols)]
+    pairs["RGA assignment"] = [(o, i) for o, i, _ in pair_assignment(res.L, rows, cols)]
+    table = [
+        {"method": method, "output": o, "input": i, "lambda": float(np.real(res.at(o, i)))}
+        for method, pp in pairs.items()
+        for o, i in pp
+    ]
+    study = {
         "result": res,
         "frame": res.to_frame().reset_index(),
         "pairing": pd.DataFrame(table),
-        "pairs": {"RGA sequential": seq, "RGA assignment": asg},
-        "op": op3,
+        "pairs": pairs,
+        "numbers": {
+            m: float(np.real(rga_number(res.L, pp, rows, cols))) for m, pp in pairs.items()
+        },
+        "rows": rows,
+        "cols": list(cols),
     }
+    if pi_pairs is not None:  # diagonal of Λ(jω) for the PI pairing over frequency
+        Gw = lin.freqresp(OMEGA)
+        Ls = [rga_analysis(G, rows, cols) for G in Gw]
+        study["diag"] = {f"{i}–{o}": np.array([L.at(o, i) for L in Ls]) for o, i in pi_pairs}
+    return study
 
 
 def _figures(out, plant, tests, fit_frame, frames, rga, resp, pairing, t_cl):
     from pyrotwin.report import figures as F
 
     frame = tests.to_frame()
-    du = {(i, s): tests.du[(i, s)] for i in tests.inputs for s in tests.sizes}
     pairs = [(mv, cv) for mv, cv in pairing]
+    du = tests.du
     F.step_response_grid(frame, fit_frame, du=du, pairs=pairs, path=out / "step_responses.png")
     F.step_response_grid(
         frame,
@@ -572,63 +519,3 @@ def _figures(out, plant, tests, fit_frame, frames, rga, resp, pairing, t_cl):
         "rga.png",
         "responsiveness.png",
     ]
-
-
-# ---- the report text ---------------------------------------------------------------------------
-def _sign(v: float) -> str:
-    return "positive" if v > 0 else ("negative" if v < 0 else "zero")
-
-
-def _report(
-    plant,
-    op,
-    summary,
-    tests,
-    fits,
-    gains,
-    imc_cfg,
-    manual,
-    metrics,
-    frames,
-    rga,
-    rga3,
-    resp,
-    pairing,
-    sc,
-    t_cl,
-    timings,
-    horizon,
-) -> Document:
-    from pyrotwin.report import compare
-
-    return compare.build_report(
-        plant=plant,
-        op=op,
-        summary=summary,
-        tests=tests,
-        fits=fits,
-        gains=gains,
-        imc_cfg=imc_cfg,
-        manual=manual,
-        metrics=metrics,
-        frames=frames,
-        rga=rga,
-        rga3=rga3,
-        resp=resp,
-        pairing=pairing,
-        scenario=sc,
-        t_cl=t_cl,
-        timings=timings,
-        horizon=horizon,
-    )
-
-
-def _dumps(obj) -> str:
-    return json.dumps(obj, default=_jsonable)
-
-
-def main_paper(argv: Sequence[str] | None = None) -> int:  # pragma: no cover - thin wrapper
-    """``python -m pyrotwin.report.paper OUT``: run the workflow (for ``make demo``)."""
-    args = list(sys.argv[1:] if argv is None else argv)
-    run_paper(args[0] if args else "results")
-    return 0

@@ -436,17 +436,7 @@ def pseudo_transient(
         entries.extend(_at(res.log, t, w_start))
         if progress is not None:
             progress("newton", t, res.f_residual)
-        return SteadyResult(
-            x=res.x,
-            y=res.y,
-            f_residual=res.f_residual,
-            scaled_residual=res.scaled_residual,
-            log=tuple(entries),
-            iterations=iterations,
-            elapsed_s=time.perf_counter() - wall0,
-            method=method,
-            residual_history=res.residual_history,
-        )
+        return _restamp(res, entries, iterations, wall0, method)
 
     if reached and (res := attempt("pseudo-transient + newton")) is not None:
         return res
