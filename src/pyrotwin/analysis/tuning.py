@@ -578,6 +578,10 @@ def _simc(model: Reduced, tauc: float) -> tuple[float, float, float]:
     return Kc, tauI, Ki
 
 
+#: tauc + theta below this fraction of tau1 is treated as zero (an unbounded SIMC gain).
+DEGENERATE_TAUC = 1e-6
+
+
 def simc_pi(K, tau1, tau2, tauz, taud, tauc=None) -> PIGains:
     """SIMC PI settings for ``K (tauz s + 1) / ((tau1 s + 1)(tau2 s + 1)) e^(-taud s)``.
 
@@ -637,6 +641,13 @@ def simc_pi(K, tau1, tau2, tauz, taud, tauc=None) -> PIGains:
     K, tau1, tau2, tauz, taud = _check_sopdtz(K, tau1, tau2, tauz, taud)
     model = half_rule(K, [tauz], [tau1, tau2], taud, order=1)
     tauc = _closed_loop_time(tauc, model.theta)
+    # tauc = theta = 0 (e.g. a fitted dead time of zero) asks for an infinitely fast loop
+    if tauc + model.theta <= DEGENERATE_TAUC * max(model.tau1, 1.0):
+        raise ValueError(
+            f"tauc + theta = {tauc + model.theta:.3g} s is negligible against the time constant "
+            f"{model.tau1:.3g} s (dead time {taud:.3g} s), so SIMC gives an unbounded gain; give "
+            "this loop a tauc > 0 [s] (the paper used 0.5 s for F_1st-X_O2_K)"
+        )
     Kc, tauI, Ki = _simc(model, tauc)
     return PIGains(Kp=Kc, Ki=Ki, tauc=tauc, Ti=tauI, model=model)
 
@@ -853,20 +864,7 @@ def tune(fits, pairing, tauc=None) -> dict[str, PIGains]:
         K, tau1, tau2, tauz, taud = _model_of(fits, m, c)
         tc = overrides.get(key, default)
         try:
-            g = simc_pi(K, tau1, tau2, tauz, taud, tauc=tc)
+            out[key] = simc_pi(K, tau1, tau2, tauz, taud, tauc=tc)
         except ValueError as err:
             raise ValueError(f"tune: loop {key}: {err}") from None
-        # tauc = theta = 0 (a fitted dead time of zero) asks for an infinitely fast loop
-        if g.tauc + g.theta <= DEGENERATE_TAUC * max(g.tau1, 1.0):
-            raise ValueError(
-                f"tune: loop {key}: tauc + theta = {g.tauc + g.theta:.3g} s is negligible "
-                f"against the time constant {g.tau1:.3g} s (fitted dead time "
-                f"{taud:.3g} s), so SIMC gives an unbounded gain (Kp = {g.Kp:.3g}); give this "
-                f"loop a tauc > 0 [s] (the paper used 0.5 s for F_1st-X_O2_K)"
-            )
-        out[key] = g
     return out
-
-
-#: tauc + theta below this fraction of tau1 is treated as zero by :func:`tune`.
-DEGENERATE_TAUC = 1e-6
